@@ -1,0 +1,451 @@
+"""The YAML planning case: schema, loading and validation.
+
+The Python classes mirror the file one-to-one (``Case(model=ModelSpec(...), ...)``); a case is
+checked in two stages: its shape here (types, allowed keys, ranges), its names against the
+URDF when the system is built (``planner.system.build_system``). Every error names the file and
+the field, e.g. ``problems/p.yaml: model.base.stiffness: must be symmetric positive definite``.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any, Literal
+
+import numpy as np
+import yaml
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
+
+from planner.errors import InputError
+
+BASE_DOFS = ("x", "y", "z", "yaw", "pitch", "roll")
+DOF_GROUPS = {"planar": ["x", "y", "yaw"], "spatial": list(BASE_DOFS)}
+COMPONENTS = ("x", "y", "z", "roll", "pitch", "yaw")
+
+
+class Strict(BaseModel):
+    """A case-file section: unknown keys are errors, values are validated on assignment too."""
+
+    model_config = ConfigDict(extra="forbid", validate_assignment=True, frozen=False,
+                              arbitrary_types_allowed=True)
+
+
+def as_matrix(value: Any, size: int, *, definite: bool) -> np.ndarray:
+    """Stiffness/damping forms: scalar, diagonal list, or full symmetric matrix (size x size).
+
+    ``definite``: positive definite (stiffness) rather than semi-definite (damping).
+    """
+    try:
+        array = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise ValueError("must be a number, a list of numbers or a list of lists") from None
+    if array.ndim == 0:
+        matrix = float(array) * np.eye(size)
+    elif array.ndim == 1:
+        if len(array) != size:
+            raise ValueError(f"a diagonal list needs {size} entries (one per base dof), "
+                             f"got {len(array)}")
+        matrix = np.diag(array)
+    elif array.ndim == 2:
+        if array.shape != (size, size):
+            raise ValueError(f"a full matrix must be {size} x {size}, got "
+                             f"{array.shape[0]} x {array.shape[1]}")
+        matrix = array
+    else:
+        raise ValueError("must be a number, a list of numbers or a list of lists")
+    if not np.all(np.isfinite(matrix)):
+        raise ValueError("must be finite")
+    if not np.allclose(matrix, matrix.T, rtol=1e-12, atol=1e-12):
+        raise ValueError("must be symmetric")
+    smallest = float(np.linalg.eigvalsh(matrix).min()) if size else 0.0
+    if definite and smallest <= 0.0:
+        raise ValueError(f"must be symmetric positive definite (smallest eigenvalue {smallest:g})")
+    if not definite and smallest < -1e-12 * max(1.0, float(np.abs(matrix).max())):
+        raise ValueError(
+            f"must be symmetric positive semi-definite (smallest eigenvalue {smallest:g})")
+    return matrix
+
+
+class BaseSpec(Strict):
+    """The base and how it is attached to the world (virtual joints above the URDF root)."""
+
+    type: Literal["free", "flexible", "fixed"] = "fixed"
+    dofs: list[str] | None = None
+    stiffness: Any = None
+    damping: Any = None
+
+    @field_validator("dofs", mode="before")
+    @classmethod
+    def _dofs(cls, value: Any) -> Any:
+        if isinstance(value, str):
+            if value not in DOF_GROUPS:
+                raise ValueError(f"'{value}' is not one of planar, spatial or a list of "
+                                 f"{', '.join(BASE_DOFS)}")
+            return DOF_GROUPS[value]
+        if isinstance(value, list):
+            for dof in value:
+                if dof not in BASE_DOFS:
+                    raise ValueError(f"unknown base dof '{dof}' (allowed: {', '.join(BASE_DOFS)})")
+            if len(set(value)) != len(value):
+                raise ValueError("lists a dof twice")
+        return value
+
+    @model_validator(mode="after")
+    def _applies(self) -> BaseSpec:
+        if self.type == "fixed":
+            if self.dofs:
+                raise InputError("does not apply to a fixed base", field="dofs")
+        elif not self.dofs:
+            self.__dict__["dofs"] = list(BASE_DOFS)
+        for key in ("stiffness", "damping"):
+            value = getattr(self, key)
+            if value is not None and self.type != "flexible":
+                raise InputError(f"applies to a flexible base only (this base is {self.type})",
+                                 field=key)
+        if self.type == "flexible":
+            if self.stiffness is None:
+                raise InputError("is required for a flexible base", field="stiffness")
+            n = len(self.dofs)
+            try:
+                self.__dict__["stiffness"] = as_matrix(self.stiffness, n, definite=True)
+            except ValueError as error:
+                raise InputError(str(error), field="stiffness") from None
+            try:
+                damping = 0.0 if self.damping is None else self.damping
+                self.__dict__["damping"] = as_matrix(damping, n, definite=False)
+            except ValueError as error:
+                raise InputError(str(error), field="damping") from None
+        return self
+
+    @property
+    def ordered_dofs(self) -> list[str]:
+        """The base dofs in coordinate order: x, y, z, yaw, pitch, roll."""
+        return [d for d in BASE_DOFS if d in (self.dofs or [])]
+
+
+class PassiveJoint(Strict):
+    """A URDF joint that is passive: elastic (stiffness > 0) or free (stiffness 0)."""
+
+    name: str
+    stiffness: float = Field(0.0, ge=0.0)
+    damping: float = Field(0.0, ge=0.0)
+
+
+class EndEffector(Strict):
+    """The operational point x: a URDF link or frame, and the task components it controls."""
+
+    frame: str
+    components: list[str] = Field(default_factory=lambda: list(COMPONENTS))
+
+    @field_validator("components")
+    @classmethod
+    def _components(cls, value: list[str]) -> list[str]:
+        for c in value:
+            if c not in COMPONENTS:
+                raise ValueError(f"unknown component '{c}' (allowed: {', '.join(COMPONENTS)})")
+        if len(set(value)) != len(value) or not value:
+            raise ValueError("must list each component at most once, and at least one")
+        return [c for c in COMPONENTS if c in value]
+
+
+class Payload(Strict):
+    """A rigid payload fixed to the end-effector frame (point mass unless ``inertia`` is given)."""
+
+    mass: float = Field(0.0, ge=0.0)
+    com: list[float] = Field(default_factory=lambda: [0.0, 0.0, 0.0], min_length=3, max_length=3)
+    inertia: Any = None  # about the COM, in the end-effector frame: scalar, diagonal or 3 x 3
+
+    @field_validator("inertia")
+    @classmethod
+    def _inertia(cls, value: Any) -> Any:
+        return None if value is None else as_matrix(value, 3, definite=False)
+
+
+class ModelSpec(Strict):
+    """The ``model:`` section: which robot, which coordinates are passive, the operational point."""
+
+    urdf: Path
+    base: BaseSpec = Field(default_factory=BaseSpec)
+    passive_joints: list[PassiveJoint] = Field(default_factory=list)
+    secondary_joints: list[str] = Field(default_factory=list)
+    end_effector: EndEffector | None = None
+    payload: Payload = Field(default_factory=Payload)
+    gravity: list[float] = Field(default_factory=lambda: [0.0, 0.0, 0.0],
+                                 min_length=3, max_length=3)
+
+    @field_validator("passive_joints", mode="before")
+    @classmethod
+    def _passive_names(cls, value: Any) -> Any:
+        if isinstance(value, list):
+            return [{"name": v} if isinstance(v, str) else v for v in value]
+        return value
+
+    @field_validator("end_effector", mode="before")
+    @classmethod
+    def _frame_alone(cls, value: Any) -> Any:
+        return {"frame": value} if isinstance(value, str) else value
+
+
+Coordinates = list[float] | dict[str, float]
+
+
+class Duration(Strict):
+    """A free final time: T in [min, max]."""
+
+    min: float = Field(gt=0.0)
+    max: float = Field(gt=0.0)
+
+    @model_validator(mode="after")
+    def _ordered(self) -> Duration:
+        if self.max < self.min:
+            raise InputError("must not be smaller than min", field="max")
+        return self
+
+
+class Orientation(Strict):
+    quaternion_wxyz: list[float] = Field(min_length=4, max_length=4)
+
+    @field_validator("quaternion_wxyz")
+    @classmethod
+    def _unit(cls, value: list[float]) -> list[float]:
+        norm = float(np.linalg.norm(value))
+        if not np.isfinite(norm) or norm < 1e-9:
+            raise ValueError("must be a non-zero quaternion")
+        return [float(v) / norm for v in value]
+
+
+class OperationalGoal(Strict):
+    """A goal for the operational frame, world frame; restricted to end_effector.components."""
+
+    position: list[float] | None = Field(None, min_length=3, max_length=3)
+    orientation: Orientation | None = None
+
+    @model_validator(mode="after")
+    def _something(self) -> OperationalGoal:
+        if self.position is None and self.orientation is None:
+            raise InputError("needs a position, an orientation or both")
+        return self
+
+
+class PassiveState(Strict):
+    """Passive coordinates (and rates) as a list in coordinate order or a {name: value} map."""
+
+    p: Coordinates | None = None
+    pd: Coordinates | None = None
+
+
+class PassiveGoal(Strict):
+    p: Coordinates
+
+
+class Task(Strict):
+    """The ``task:`` section: a rest-to-rest point-to-point motion of the arm."""
+
+    duration: float | Duration = 5.0
+    start: Coordinates | None = None
+    goal: Coordinates | OperationalGoal | None = None
+    passive_start: PassiveState | None = None
+    passive_goal: PassiveGoal | None = None
+    rest: Literal["velocity", "acceleration"] = "velocity"
+    goal_tolerance: float = Field(1e-6, gt=0.0)
+
+    @field_validator("duration", mode="before")
+    @classmethod
+    def _duration(cls, value: Any) -> Any:
+        if isinstance(value, (int, float)) and not isinstance(value, bool) and value <= 0:
+            raise ValueError("must be positive")
+        return value
+
+    @field_validator("goal", mode="before")
+    @classmethod
+    def _goal_kind(cls, value: Any) -> Any:
+        if isinstance(value, dict) and set(value) & {"position", "orientation"}:
+            return OperationalGoal.model_validate(value)
+        return value
+
+    @property
+    def free_time(self) -> bool:
+        return isinstance(self.duration, Duration)
+
+
+Weight = float
+
+
+class ReactionWeights(Strict):
+    force: float = Field(1.0, ge=0.0)
+    moment: float = Field(1.0, ge=0.0)
+
+
+DEFAULT_OBJECTIVE = {"base_reaction": 1.0, "effort": 1e-3}
+
+
+class Objective(Strict):
+    """The ``objective:`` section: a weighted sum of named terms (weights >= 0).
+
+    Terms not listed weigh 0; without an ``objective:`` section the objective is
+    ``base_reaction: 1.0, effort: 1.0e-3``.
+    """
+
+    base_reaction: float | ReactionWeights = 0.0
+    base_motion: float | dict[str, float] = 0.0
+    base_attitude: float = Field(0.0, ge=0.0)
+    residual_vibration: float = Field(0.0, ge=0.0)
+    effort: float = Field(0.0, ge=0.0)
+    smoothness: float = Field(0.0, ge=0.0)
+    time: float = Field(0.0, ge=0.0)
+
+    @field_validator("base_reaction", "base_motion", mode="after")
+    @classmethod
+    def _nonnegative(cls, value: Any) -> Any:
+        weights = value.values() if isinstance(value, dict) else \
+            [value] if isinstance(value, float) else []
+        for w in weights:
+            if w < 0:
+                raise ValueError("weights must be >= 0")
+        return value
+
+    def weights(self) -> dict[str, Any]:
+        """The non-zero terms."""
+        out = {}
+        for key in type(self).model_fields:
+            value = getattr(self, key)
+            zero = value == 0.0 if isinstance(value, float) else (
+                isinstance(value, dict) and not any(value.values())) or (
+                isinstance(value, ReactionWeights) and value.force == value.moment == 0.0)
+            if not zero:
+                out[key] = value
+        return out
+
+
+LimitValue = Literal["urdf", "none"] | float | list[float] | dict[str, float]
+
+
+class Limits(Strict):
+    """The ``limits:`` section: ``urdf`` (default) | ``none`` | a scalar | a per-joint list/map."""
+
+    torque: LimitValue = "urdf"
+    velocity: LimitValue = "urdf"
+    position: Literal["urdf", "none"] = "urdf"
+
+
+class Transcription(Strict):
+    method: Literal["hermite-simpson", "trapezoidal"] = "hermite-simpson"
+    intervals: int = Field(50, ge=2, le=5000)
+
+
+class WarmStart(Strict):
+    kind: Literal["reactionless", "linear", "none"] = "reactionless"
+    null_space: Literal["full", "attitude"] | None = None
+    gain: float = Field(2.0, gt=0.0)
+
+
+class Solver(Strict):
+    ipopt: dict[str, Any] = Field(default_factory=dict)
+    replay_tolerance: float = Field(1e-4, gt=0.0)
+
+
+class Case(Strict):
+    """A planning case, as in the YAML file."""
+
+    name: str | None = None
+    model: ModelSpec
+    task: Task | None = None
+    objective: Objective = Field(default_factory=lambda: Objective(**DEFAULT_OBJECTIVE))
+    limits: Limits = Field(default_factory=Limits)
+    transcription: Transcription = Field(default_factory=Transcription)
+    warm_start: WarmStart = Field(default_factory=WarmStart)
+    solver: Solver = Field(default_factory=Solver)
+    source: Path | None = Field(None, exclude=True)  # the file it came from, if any
+
+    @field_validator("warm_start", mode="before")
+    @classmethod
+    def _warm_start_kind(cls, value: Any) -> Any:
+        return {"kind": value} if isinstance(value, str) else value
+
+    @property
+    def base_dir(self) -> Path:
+        return self.source.parent if self.source else Path.cwd()
+
+    @property
+    def urdf_path(self) -> Path:
+        path = self.model.urdf
+        return path if path.is_absolute() else (self.base_dir / path).resolve()
+
+    @property
+    def label(self) -> str:
+        """Where error messages say the case came from."""
+        return str(self.source) if self.source else "<case>"
+
+    def default_active_start(self, system) -> np.ndarray:
+        """task.start resolved against the system, or zeros."""
+        if self.task is None or self.task.start is None:
+            return np.zeros(system.n)
+        return resolve_coordinates(self.task.start, system.active, file=self.label,
+                                   field="task.start")
+
+
+def resolve_coordinates(value: Coordinates, names: list[str], *, file: str, field: str,
+                        default: float | None = None) -> np.ndarray:
+    """A list in coordinate order, or a {name: value} map (missing names take ``default``,
+    or are an error when there is none)."""
+    if isinstance(value, dict):
+        unknown = [k for k in value if k not in names]
+        if unknown:
+            raise InputError(f"unknown coordinate '{unknown[0]}' (known: {', '.join(names)})",
+                             file=file, field=f"{field}.{unknown[0]}")
+        missing = [k for k in names if k not in value]
+        if missing and default is None:
+            raise InputError(f"missing coordinate '{missing[0]}' (a map must name all of "
+                             f"{', '.join(names)})", file=file, field=field)
+        return np.array([float(value.get(k, default)) for k in names])
+    if len(value) != len(names):
+        raise InputError(f"expected {len(names)} values ({', '.join(names)}), got {len(value)}",
+                         file=file, field=field)
+    return np.array(value, dtype=float)
+
+
+def format_validation_error(error: ValidationError) -> tuple[str, str]:
+    """The first error of a pydantic validation, as (field path, message)."""
+    first = error.errors()[0]
+    loc = [str(p) for p in first["loc"]]
+    message = first["msg"]
+    ctx_error = (first.get("ctx") or {}).get("error")
+    if isinstance(ctx_error, InputError):
+        loc, message = [*loc, *(ctx_error.field.split(".") if ctx_error.field else [])], \
+            ctx_error.message
+    elif first["type"] == "extra_forbidden":
+        message = "unknown key"
+    elif first["type"] == "missing":
+        message = "is required"
+    message = message.removeprefix("Value error, ")
+    return ".".join(loc), message
+
+
+def case_from_dict(data: Any, source: Path | None = None) -> Case:
+    """Validate a case given as plain data (what YAML parses to)."""
+    label = str(source) if source else "<case>"
+    if not isinstance(data, dict):
+        raise InputError("a case file must be a mapping (key: value) at the top level",
+                         file=label)
+    try:
+        case = Case.model_validate({**data, "source": source})
+    except ValidationError as error:
+        field, message = format_validation_error(error)
+        raise InputError(message, file=label, field=field) from None
+    if case.name is None:
+        case.name = source.stem if source else "case"
+    return case
+
+
+def load_case(path: str | Path) -> Case:
+    """Read and validate a YAML case file (names are checked against the URDF later)."""
+    path = Path(path)
+    if not path.is_file():
+        raise InputError("case file not found", file=str(path))
+    try:
+        data = yaml.safe_load(path.read_text())
+    except yaml.YAMLError as error:
+        mark = getattr(error, "problem_mark", None)
+        where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""
+        problem = getattr(error, "problem", None) or str(error).splitlines()[0]
+        raise InputError(f"not valid YAML{where}: {problem}", file=str(path)) from None
+    return case_from_dict(data, source=path)

@@ -1,0 +1,41 @@
+"""Errors with a meaning for the user, and the exit codes they map to.
+
+Exit codes everywhere: 0 success, 2 bad input, 3 a solve without a verified plan, 1 a bug.
+"""
+
+from __future__ import annotations
+
+EXIT_OK = 0
+EXIT_BUG = 1
+EXIT_BAD_INPUT = 2
+EXIT_UNVERIFIED = 3
+
+
+class PlannerError(Exception):
+    """Base class of the errors the CLI reports in one line."""
+
+    exit_code = EXIT_BUG
+
+
+class InputError(PlannerError):
+    """Bad input: a case file, URDF, name or option. Reported as ``file: field: message``."""
+
+    exit_code = EXIT_BAD_INPUT
+
+    def __init__(self, message: str, *, file: str | None = None, field: str | None = None):
+        self.file = file
+        self.field = field
+        self.message = message
+        super().__init__(self.__str__())
+
+    def __str__(self) -> str:
+        parts = [p for p in (self.file, self.field) if p]
+        return ": ".join([*parts, self.message])
+
+    def at(self, *, file: str | None = None, field: str | None = None) -> InputError:
+        """The same error, located (keeps a location already set)."""
+        return type(self)(self.message, file=self.file or file, field=self.field or field)
+
+
+class ModelError(InputError):
+    """A model the planner cannot represent faithfully (unsupported joint, bad URDF, ...)."""

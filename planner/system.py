@@ -1,0 +1,357 @@
+"""The partitioned system: a Pinocchio model whose coordinates split into passive p and active q.
+
+``build_system(case)`` loads the URDF, adds the virtual base joints above its root link
+(prismatic x, y, z then revolute yaw, pitch, roll: R = Rz(yaw) Ry(pitch) Rx(roll), only the
+dofs the case asks for), turns URDF ``continuous`` joints into one unbounded angle each, attaches
+the payload, and records which coordinates are passive, their stiffness and damping, and the
+operational frame. Every later layer just respects that split.
+
+Coordinate order (a contract): passive = base_x, base_y, base_z, base_yaw, base_pitch,
+base_roll (those present), then passive and secondary URDF joints in Pinocchio model order;
+active = all other movable URDF joints, in Pinocchio model order.
+
+The ZYX Euler base coordinates are singular at pitch = +-90 deg, where yaw and roll rates align.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import io
+import os
+import xml.etree.ElementTree as ET
+from contextlib import contextmanager, redirect_stderr
+from dataclasses import dataclass, field
+from functools import cached_property
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+
+from planner.case import BASE_DOFS, COMPONENTS, Case, ModelSpec, load_case
+from planner.dynamics.joints import UNBOUNDED_REVOLUTE, joint_kind, one_angle_joint
+from planner.errors import InputError, ModelError
+
+_VIRTUAL_JOINT = {
+    "x": pin.JointModelPX, "y": pin.JointModelPY, "z": pin.JointModelPZ,
+    "yaw": pin.JointModelRZ, "pitch": pin.JointModelRY, "roll": pin.JointModelRX,
+}
+UNITS = {"x": "m", "y": "m", "z": "m", "yaw": "rad", "pitch": "rad", "roll": "rad"}
+
+
+@dataclass(frozen=True)
+class PartitionedSystem:
+    """A Pinocchio model with its coordinates split into passive p and active q (eq. (1)).
+
+    ``model`` is the full model (virtual base joints first, then the URDF's joints); all joints
+    have one coordinate, so configuration and velocity indices coincide.
+    """
+
+    name: str
+    model: pin.Model
+    passive: list[str]
+    active: list[str]
+    passive_index: np.ndarray  # into the model's q / v
+    active_index: np.ndarray
+    stiffness: np.ndarray  # K, m x m (passive coordinates)
+    damping: np.ndarray  # D, m x m
+    frame: str  # operational frame
+    frame_id: int
+    components: list[str]  # of [x, y, z, roll, pitch, yaw]
+    base_type: str  # free | flexible | fixed
+    base_dofs: list[str]  # in coordinate order
+    base_joint_id: int  # the joint carrying the URDF root body (0: welded to the world)
+    root_link: str
+    secondary: list[str] = field(default_factory=list)  # macro-mini: actuated, analysed as p
+    urdf_path: Path | None = None
+    urdf_sha256: str | None = None
+
+    @property
+    def m(self) -> int:
+        """Number of passive coordinates."""
+        return len(self.passive)
+
+    @property
+    def n(self) -> int:
+        """Number of active coordinates."""
+        return len(self.active)
+
+    @property
+    def has_free_base(self) -> bool:
+        return self.base_type == "free" and bool(self.base_dofs)
+
+    @property
+    def base_rotation_dofs(self) -> list[str]:
+        return [d for d in self.base_dofs if d in ("yaw", "pitch", "roll")]
+
+    @property
+    def base_translation_dofs(self) -> list[str]:
+        return [d for d in self.base_dofs if d in ("x", "y", "z")]
+
+    def passive_position(self, name: str) -> int:
+        """Index of a passive coordinate by name ('base_yaw', a joint name)."""
+        return self.passive.index(name)
+
+    @property
+    def component_rows(self) -> np.ndarray:
+        """Rows of the 6-row Jacobians ([lin; ang]) that the selected components keep."""
+        rows = {"x": 0, "y": 1, "z": 2, "roll": 3, "pitch": 4, "yaw": 5}
+        return np.array([rows[c] for c in self.components], dtype=int)
+
+    def full_configuration(self, p, q) -> np.ndarray:
+        """The model's q vector from passive and active parts."""
+        x = np.zeros(self.model.nv)
+        x[self.passive_index] = np.asarray(p, dtype=float).reshape(-1)
+        x[self.active_index] = np.asarray(q, dtype=float).reshape(-1)
+        return x
+
+    def split(self, x) -> tuple[np.ndarray, np.ndarray]:
+        """Passive and active parts of a model-ordered vector."""
+        x = np.asarray(x, dtype=float).reshape(-1)
+        return x[self.passive_index], x[self.active_index]
+
+    def active_limits(self) -> dict[str, np.ndarray]:
+        """URDF position, velocity and effort limits of the active joints (inf where absent)."""
+        idx = self.active_index
+        return {
+            "lower": np.asarray(self.model.lowerPositionLimit)[idx],
+            "upper": np.asarray(self.model.upperPositionLimit)[idx],
+            "velocity": np.asarray(self.model.velocityLimit)[idx],
+            "effort": np.asarray(self.model.effortLimit)[idx],
+        }
+
+    def passive_forces(self, p, pd) -> np.ndarray:
+        """F_p = -D p' - K dp (19)/(28); dp is the deflection from the zero position."""
+        return -self.damping @ np.asarray(pd, float) - self.stiffness @ np.asarray(p, float)
+
+    @cached_property
+    def equations(self):
+        """The symbolic equation of motion (1)-(3) as CasADi functions (built once, lazily)."""
+        from planner.equations import EquationsOfMotion
+
+        return EquationsOfMotion(self)
+
+    @cached_property
+    def formulation(self):
+        """The paper's quantities (13)-(37) as CasADi functions (built once, lazily)."""
+        from planner.formulation import Formulation
+
+        return Formulation(self)
+
+    def __hash__(self) -> int:
+        return id(self)
+
+
+@contextmanager
+def _quiet_stderr():
+    """Silence the C++ URDF parser's own messages; our error says what went wrong."""
+    try:
+        fd = os.dup(2)
+    except OSError:
+        yield
+        return
+    try:
+        with open(os.devnull, "w") as null:
+            os.dup2(null.fileno(), 2)
+            with redirect_stderr(io.StringIO()):
+                yield
+    finally:
+        os.dup2(fd, 2)
+        os.close(fd)
+
+
+def load_urdf(path: Path, *, file: str, field: str = "model.urdf") -> pin.Model:
+    """Parse a URDF with Pinocchio (fixed root), with a clear error when it cannot."""
+    if not path.is_file():
+        raise InputError(f"URDF not found: {path}", file=file, field=field)
+    try:
+        root = ET.parse(path).getroot()
+    except ET.ParseError as error:
+        raise InputError(f"URDF is not valid XML ({error})", file=file, field=field) from None
+    if root.tag != "robot":
+        raise InputError(f"URDF root element is <{root.tag}>, expected <robot>",
+                         file=file, field=field)
+    for joint in root.iter("joint"):
+        if joint.get("type") in ("floating", "planar"):
+            raise ModelError(
+                f"URDF joint '{joint.get('name')}' has type {joint.get('type')}, which is not "
+                "supported; declare a moving base with model.base instead", file=file, field=field)
+        if joint.find("mimic") is not None:
+            raise ModelError(f"URDF joint '{joint.get('name')}' is a mimic joint, which is not "
+                             "supported", file=file, field=field)
+    try:
+        with _quiet_stderr():
+            return pin.buildModelFromUrdf(str(path))
+    except (RuntimeError, ValueError) as error:
+        detail = str(error).strip().splitlines()[0] if str(error).strip() else type(error).__name__
+        raise InputError(f"Pinocchio cannot load the URDF: {detail}",
+                         file=file, field=field) from None
+
+
+def _joint_limits(urdf: pin.Model, j: int) -> tuple[float, float, float, float]:
+    """(lower, upper, velocity, effort) of a URDF joint; an unbounded angle gets +-inf."""
+    joint = urdf.joints[j]
+    if joint.shortname() in UNBOUNDED_REVOLUTE:
+        lower, upper = -np.inf, np.inf
+    else:
+        lower = float(urdf.lowerPositionLimit[joint.idx_q])
+        upper = float(urdf.upperPositionLimit[joint.idx_q])
+    return (lower, upper, float(urdf.velocityLimit[joint.idx_v]),
+            float(urdf.effortLimit[joint.idx_v]))
+
+
+def _add_joint(model: pin.Model, parent: int, joint_model, placement: pin.SE3, name: str,
+               lower: float, upper: float, velocity: float, effort: float) -> int:
+    return model.addJoint(parent, joint_model, placement, name, np.array([effort]),
+                          np.array([velocity]), np.array([lower]), np.array([upper]))
+
+
+def assemble_model(urdf: pin.Model, base_dofs: list[str], gravity) -> tuple[pin.Model, int]:
+    """The full model: virtual base joints (in x, y, z, yaw, pitch, roll order) above the URDF.
+
+    Returns the model and the id of the joint that carries the URDF root body.
+    """
+    model = pin.Model()
+    model.name = urdf.name
+    model.gravity = pin.Motion(np.asarray(gravity, dtype=float), np.zeros(3))
+    parent = 0
+    for dof in (d for d in BASE_DOFS if d in base_dofs):
+        parent = _add_joint(model, parent, pin.JointModel(_VIRTUAL_JOINT[dof]()), pin.SE3.Identity(),
+                            f"base_{dof}", -np.inf, np.inf, np.inf, 0.0)
+        model.appendBodyToJoint(parent, pin.Inertia.Zero(), pin.SE3.Identity())
+        model.addJointFrame(parent, -1)
+    base_joint = parent
+    model.appendBodyToJoint(base_joint, urdf.inertias[0], pin.SE3.Identity())
+
+    joint_map = {0: base_joint}
+    for j in range(1, urdf.njoints):
+        jm = one_angle_joint(urdf.joints[j])
+        joint_kind(jm, urdf.names[j])  # refuse unsupported types with a clear error
+        lower, upper, velocity, effort = _joint_limits(urdf, j)
+        new = _add_joint(model, joint_map[urdf.parents[j]], jm, urdf.jointPlacements[j],
+                         urdf.names[j], lower, upper, velocity, effort)
+        model.appendBodyToJoint(new, urdf.inertias[j], pin.SE3.Identity())
+        joint_map[j] = new
+
+    frame_map = {0: 0}
+    for f, frame in enumerate(urdf.frames):
+        if f == 0:
+            continue
+        copy = pin.Frame(frame.name, joint_map[frame.parentJoint], frame_map[frame.parentFrame],
+                         frame.placement, frame.type)
+        frame_map[f] = model.addFrame(copy, False)
+    return model, base_joint
+
+
+def _attach_payload(model: pin.Model, frame_id: int, spec: ModelSpec) -> None:
+    payload = spec.payload
+    if payload.mass == 0.0 and payload.inertia is None:
+        return
+    frame = model.frames[frame_id]
+    inertia_c = np.zeros((3, 3)) if payload.inertia is None else payload.inertia
+    in_frame = pin.Inertia(payload.mass, np.asarray(payload.com, dtype=float), inertia_c)
+    joint = frame.parentJoint
+    model.inertias[joint] = model.inertias[joint] + frame.placement.act(in_frame)
+
+
+def build_system(case: Case | ModelSpec | str | Path) -> PartitionedSystem:
+    """Build the partitioned system of a case (or a case file, or a bare ``model:`` section)."""
+    if isinstance(case, (str, Path)):
+        case = load_case(case)
+    if isinstance(case, ModelSpec):
+        case = Case(model=case, name=None)
+    spec, label = case.model, case.label
+    urdf_path = case.urdf_path
+    urdf = load_urdf(urdf_path, file=label)
+
+    movable = [urdf.names[j] for j in range(1, urdf.njoints)]
+    frame_names = [f.name for f in urdf.frames]
+    passive_specs = {pj.name: pj for pj in spec.passive_joints}
+    for i, pj in enumerate(spec.passive_joints):
+        if pj.name not in movable:
+            raise InputError(f"no movable joint '{pj.name}' in {urdf_path.name} "
+                             f"(movable joints: {', '.join(movable)})",
+                             file=label, field=f"model.passive_joints.{i}.name")
+    if len(passive_specs) != len(spec.passive_joints):
+        raise InputError("lists a joint twice", file=label, field="model.passive_joints")
+    for i, name in enumerate(spec.secondary_joints):
+        if name not in movable:
+            raise InputError(f"no movable joint '{name}' in {urdf_path.name} "
+                             f"(movable joints: {', '.join(movable)})",
+                             file=label, field=f"model.secondary_joints.{i}")
+        if name in passive_specs:
+            raise InputError(f"joint '{name}' is both passive and secondary",
+                             file=label, field=f"model.secondary_joints.{i}")
+
+    base_dofs = spec.base.ordered_dofs
+    clash = [n for n in movable if n in {f"base_{d}" for d in BASE_DOFS}]
+    if clash and base_dofs:
+        raise InputError(f"URDF joint '{clash[0]}' clashes with the planner's virtual base "
+                         "coordinate of the same name; rename it", file=label, field="model.urdf")
+    model, base_joint = assemble_model(urdf, base_dofs, spec.gravity)
+
+    if spec.end_effector is None:
+        leaves = [j for j in range(1, urdf.njoints) if j not in set(urdf.parents)]
+        if len(leaves) != 1:
+            raise InputError("the URDF has several branches; name the operational frame",
+                             file=label, field="model.end_effector")
+        last_frames = [f for f in urdf.frames if f.parentJoint == leaves[0]]
+        frame_name = last_frames[-1].name
+        components = list(COMPONENTS)
+    else:
+        frame_name = spec.end_effector.frame
+        components = spec.end_effector.components
+        if frame_name not in frame_names:
+            links = [f.name for f in urdf.frames if f.type == pin.FrameType.BODY]
+            raise InputError(f"no link or frame '{frame_name}' in {urdf_path.name} "
+                             f"(links: {', '.join(links)})",
+                             file=label, field="model.end_effector.frame")
+    frame_id = model.getFrameId(frame_name)
+    _attach_payload(model, frame_id, spec)
+
+    passive, active, p_idx, q_idx = [], [], [], []
+    stiff, damp = [], []
+    for dof in base_dofs:
+        passive.append(f"base_{dof}")
+        p_idx.append(model.joints[model.getJointId(f"base_{dof}")].idx_v)
+    for j in range(base_joint + 1, model.njoints):  # the URDF's joints, in model order
+        name = model.names[j]
+        v = model.joints[j].idx_v
+        if name in passive_specs or name in spec.secondary_joints:
+            passive.append(name)
+            p_idx.append(v)
+            stiff.append(passive_specs[name].stiffness if name in passive_specs else 0.0)
+            damp.append(passive_specs[name].damping if name in passive_specs else 0.0)
+        else:
+            active.append(name)
+            q_idx.append(v)
+    nb = len(base_dofs)
+    m = len(passive)
+    K, D = np.zeros((m, m)), np.zeros((m, m))
+    if spec.base.type == "flexible":
+        K[:nb, :nb], D[:nb, :nb] = spec.base.stiffness, spec.base.damping
+    K[nb:, nb:], D[nb:, nb:] = np.diag(stiff), np.diag(damp)
+
+    if not active:
+        raise InputError("every movable joint is passive: nothing is actuated",
+                         file=label, field="model.passive_joints")
+    return PartitionedSystem(
+        name=case.name or urdf.name,
+        model=model,
+        passive=passive,
+        active=active,
+        passive_index=np.array(p_idx, dtype=int),
+        active_index=np.array(q_idx, dtype=int),
+        stiffness=K,
+        damping=D,
+        frame=frame_name,
+        frame_id=frame_id,
+        components=components,
+        base_type=spec.base.type,
+        base_dofs=base_dofs,
+        base_joint_id=base_joint,
+        root_link=next(f.name for f in urdf.frames
+                       if f.type == pin.FrameType.BODY and f.parentJoint == 0),
+        secondary=list(spec.secondary_joints),
+        urdf_path=urdf_path,
+        urdf_sha256=hashlib.sha256(urdf_path.read_bytes()).hexdigest(),
+    )
