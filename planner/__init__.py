@@ -16,10 +16,10 @@ try:
 except PackageNotFoundError:  # pragma: no cover - running from a source tree
     __version__ = "0.0.0"
 
-from planner.analysis import Analysis, State  # noqa: E402
-from planner.case import Case, ModelSpec, load_case  # noqa: E402
-from planner.errors import InputError, PlannerError  # noqa: E402
-from planner.system import PartitionedSystem, build_system  # noqa: E402
+from planner.analysis import Analysis, State
+from planner.case import Case, ModelSpec, load_case
+from planner.errors import InputError, PlannerError
+from planner.system import PartitionedSystem, build_system
 
 __all__ = [
     "Analysis",

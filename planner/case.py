@@ -22,6 +22,14 @@ DOF_GROUPS = {"planar": ["x", "y", "yaw"], "spatial": list(BASE_DOFS)}
 COMPONENTS = ("x", "y", "z", "roll", "pitch", "yaw")
 
 
+class FieldError(ValueError):
+    """A validation error located at a sub-field of the section being validated."""
+
+    def __init__(self, message: str, field: str | None = None):
+        super().__init__(message)
+        self.message, self.field = message, field
+
+
 class Strict(BaseModel):
     """A case-file section: unknown keys are errors, values are validated on assignment too."""
 
@@ -93,27 +101,27 @@ class BaseSpec(Strict):
     def _applies(self) -> BaseSpec:
         if self.type == "fixed":
             if self.dofs:
-                raise InputError("does not apply to a fixed base", field="dofs")
+                raise FieldError("does not apply to a fixed base", field="dofs")
         elif not self.dofs:
             self.__dict__["dofs"] = list(BASE_DOFS)
         for key in ("stiffness", "damping"):
             value = getattr(self, key)
             if value is not None and self.type != "flexible":
-                raise InputError(f"applies to a flexible base only (this base is {self.type})",
+                raise FieldError(f"applies to a flexible base only (this base is {self.type})",
                                  field=key)
         if self.type == "flexible":
             if self.stiffness is None:
-                raise InputError("is required for a flexible base", field="stiffness")
+                raise FieldError("is required for a flexible base", field="stiffness")
             n = len(self.dofs)
             try:
                 self.__dict__["stiffness"] = as_matrix(self.stiffness, n, definite=True)
             except ValueError as error:
-                raise InputError(str(error), field="stiffness") from None
+                raise FieldError(str(error), field="stiffness") from None
             try:
                 damping = 0.0 if self.damping is None else self.damping
                 self.__dict__["damping"] = as_matrix(damping, n, definite=False)
             except ValueError as error:
-                raise InputError(str(error), field="damping") from None
+                raise FieldError(str(error), field="damping") from None
         return self
 
     @property
@@ -197,7 +205,7 @@ class Duration(Strict):
     @model_validator(mode="after")
     def _ordered(self) -> Duration:
         if self.max < self.min:
-            raise InputError("must not be smaller than min", field="max")
+            raise FieldError("must not be smaller than min", field="max")
         return self
 
 
@@ -222,7 +230,7 @@ class OperationalGoal(Strict):
     @model_validator(mode="after")
     def _something(self) -> OperationalGoal:
         if self.position is None and self.orientation is None:
-            raise InputError("needs a position, an orientation or both")
+            raise FieldError("needs a position, an orientation or both")
         return self
 
 
@@ -251,6 +259,8 @@ class Task(Strict):
     @field_validator("duration", mode="before")
     @classmethod
     def _duration(cls, value: Any) -> Any:
+        if isinstance(value, dict):
+            return Duration.model_validate(value)
         if isinstance(value, (int, float)) and not isinstance(value, bool) and value <= 0:
             raise ValueError("must be positive")
         return value
@@ -403,15 +413,28 @@ def resolve_coordinates(value: Coordinates, names: list[str], *, file: str, fiel
     return np.array(value, dtype=float)
 
 
+def _is_type_tag(part: Any) -> bool:
+    """Pydantic puts the member type of a union in error locations ('list[float]', 'Duration')."""
+    text = str(part)
+    return "[" in text or text in _TYPE_TAGS
+
+
+_TYPE_TAGS = {"float", "int", "str", "bool", "list", "dict", "Duration", "OperationalGoal",
+              "ReactionWeights", "Orientation"}
+
+
 def format_validation_error(error: ValidationError) -> tuple[str, str]:
     """The first error of a pydantic validation, as (field path, message)."""
-    first = error.errors()[0]
-    loc = [str(p) for p in first["loc"]]
+    errors = error.errors()
+    # a mistyped key shows as "unknown key" and as "required": the first says more
+    first = next((e for e in errors if e["type"] == "extra_forbidden"), errors[0])
+    loc = [str(p) for p in first["loc"] if not _is_type_tag(p)]
     message = first["msg"]
     ctx_error = (first.get("ctx") or {}).get("error")
-    if isinstance(ctx_error, InputError):
-        loc, message = [*loc, *(ctx_error.field.split(".") if ctx_error.field else [])], \
-            ctx_error.message
+    if isinstance(ctx_error, FieldError):
+        message = ctx_error.message
+        if ctx_error.field:
+            loc = [*loc, *ctx_error.field.split(".")]
     elif first["type"] == "extra_forbidden":
         message = "unknown key"
     elif first["type"] == "missing":

@@ -51,7 +51,8 @@ class Formulation:
     def _blocks(self):
         H_p, H_pq, H_q = self.eq.mass_matrix(self.p, self.q)
         J_p, J_q = self.eq.jacobians(self.p, self.q)
-        coupling = ca.solve(H_p, H_pq)  # H_p^-1 H_pq, no explicit inverse
+        U = ca.chol(H_p)  # H_p = U^T U, positive definite
+        coupling = ca.solve(U, ca.solve(U.T, H_pq))  # H_p^-1 H_pq without an inverse
         return H_p, H_pq, H_q, J_p, J_q, coupling
 
     def _function(self, name, inputs, outputs) -> ca.Function:
@@ -61,9 +62,10 @@ class Formulation:
     @cached_property
     def generalized_inertia(self) -> ca.Function:
         """(p, q) -> H_hat (13)."""
-        H_p, H_pq, H_q, _, _, coupling = self._blocks
+        _, H_pq, H_q, _, _, coupling = self._blocks
         H_hat = H_q - ca.mtimes(H_pq.T, coupling)
-        return self._function("generalized_inertia", ["p", "q"], {"H_hat": 0.5 * (H_hat + H_hat.T)})
+        return self._function("generalized_inertia", ["p", "q"],
+                              {"H_hat": 0.5 * (H_hat + H_hat.T)})
 
     @cached_property
     def generalized_jacobian(self) -> ca.Function:
@@ -103,17 +105,20 @@ class Formulation:
     def vibration_suppression(self) -> ca.Function:
         """(p, q, dp, xi, gain) -> qd_c = gain H_pq^+ dp + (E - H_pq^+ H_pq) xi (31)-(32).
 
-        Assumes H_pq has full rank: H_pq^+ = H_pq^T (H_pq H_pq^T)^-1 when m <= n, else
-        (H_pq^T H_pq)^-1 H_pq^T; ``reaction_null_space`` is the rank-aware numeric counterpart.
+        Assumes H_pq has full rank; H_pq^+ comes from a QR factorization (not the normal
+        equations, which square the condition number); ``reaction_null_space`` is the rank-aware
+        numeric counterpart.
         ``dp`` is the passive displacement from equilibrium.
         """
         H_pq = self._blocks[1]
         m, n = self.system.m, self.system.n
         dp, xi, gain = ca.SX.sym("dp", m), ca.SX.sym("xi", n), ca.SX.sym("gain")
-        if m <= n:
-            pinv = ca.solve(ca.mtimes(H_pq, H_pq.T), H_pq).T
-        else:
-            pinv = ca.solve(ca.mtimes(H_pq.T, H_pq), H_pq.T)
+        if m <= n:  # H_pq^T = Q R: H_pq^+ = Q R^-T
+            Q, R = ca.qr(H_pq.T)
+            pinv = ca.mtimes(Q, ca.solve(R.T, ca.SX.eye(m)))
+        else:  # H_pq = Q R: H_pq^+ = R^-1 Q^T
+            Q, R = ca.qr(H_pq)
+            pinv = ca.solve(R, Q.T)
         projector = ca.SX.eye(n) - ca.mtimes(pinv, H_pq)
         qd_c = gain * ca.mtimes(pinv, dp) + ca.mtimes(projector, xi)
         return ca.Function("vibration_suppression", [self.p, self.q, dp, xi, gain], [qd_c],

@@ -215,8 +215,9 @@ def assemble_model(urdf: pin.Model, base_dofs: list[str], gravity) -> tuple[pin.
     model.gravity = pin.Motion(np.asarray(gravity, dtype=float), np.zeros(3))
     parent = 0
     for dof in (d for d in BASE_DOFS if d in base_dofs):
-        parent = _add_joint(model, parent, pin.JointModel(_VIRTUAL_JOINT[dof]()), pin.SE3.Identity(),
-                            f"base_{dof}", -np.inf, np.inf, np.inf, 0.0)
+        joint = pin.JointModel(_VIRTUAL_JOINT[dof]())
+        parent = _add_joint(model, parent, joint, pin.SE3.Identity(), f"base_{dof}",
+                            -np.inf, np.inf, np.inf, 0.0)
         model.appendBodyToJoint(parent, pin.Inertia.Zero(), pin.SE3.Identity())
         model.addJointFrame(parent, -1)
     base_joint = parent

@@ -56,18 +56,15 @@ class SymbolicModel:
     """A Pinocchio model cast to CasADi expressions (see the module docstring)."""
 
     def __init__(self, model) -> None:
-        if model.nq != model.nv:
-            raise ModelError(
-                f"model '{model.name}' has nq = {model.nq} != nv = {model.nv}: only one-DOF "
-                "revolute and prismatic joints are supported by the symbolic dynamics"
-            )
+        self.kinds: list[JointKind | None] = [None] + [
+            joint_kind(model.joints[i], model.names[i]) for i in range(1, model.njoints)
+        ]  # refuses unsupported joints, naming them
+        if model.nq != model.nv:  # pragma: no cover - implied by the joint kinds
+            raise ModelError(f"model '{model.name}' has nq = {model.nq} != nv = {model.nv}")
         self.model = model
         self.nv = model.nv
         self.njoints = model.njoints
         self.parents = [int(model.parents[i]) for i in range(model.njoints)]
-        self.kinds: list[JointKind | None] = [None] + [
-            joint_kind(model.joints[i], model.names[i]) for i in range(1, model.njoints)
-        ]
         self.index = [-1] + [int(model.joints[i].idx_v) for i in range(1, model.njoints)]
         self.placements = [placement_from_se3(model.jointPlacements[i])
                            for i in range(model.njoints)]

@@ -1,0 +1,34 @@
+# Two-command set-up: `make demo` (main job on a default case) and `make test` (the tests).
+# Both create .venv and install the package with its dependencies from PyPI on first use.
+
+PYTHON ?= python3
+VENV   ?= .venv
+BIN    := $(VENV)/bin
+STAMP  := $(VENV)/.installed-stamp
+CASE   ?= problems/free_floating/planar_3r.yaml
+
+.PHONY: install demo test lint bench clean
+
+$(STAMP): pyproject.toml
+	$(PYTHON) -m venv $(VENV)
+	$(BIN)/python -m pip install --quiet --upgrade pip
+	$(BIN)/python -m pip install --quiet -e '.[test]'
+	touch $(STAMP)
+
+install: $(STAMP)
+
+demo: $(STAMP)
+	$(BIN)/planner analyze $(CASE)
+
+test: $(STAMP)
+	$(BIN)/ruff check planner tests
+	$(BIN)/python -m pytest -n 2 -q
+
+lint: $(STAMP)
+	$(BIN)/ruff check planner tests
+
+bench: $(STAMP)
+	$(BIN)/planner bench dynamics
+
+clean:
+	rm -rf $(VENV) .pytest_cache .ruff_cache *.egg-info

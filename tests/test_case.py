@@ -1,0 +1,164 @@
+"""Case files: shape validation with one-line errors naming the file and the field."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import yaml
+from support import MODELS
+
+from planner.case import as_matrix, case_from_dict, load_case, resolve_coordinates
+from planner.errors import InputError
+from planner.system import build_system
+
+PLANAR = str(MODELS / "planar_3r_satellite.urdf")
+FLEX = str(MODELS / "flexible_base_2r.urdf")
+
+
+def _write(tmp_path, text: str, name: str = "case.yaml"):
+    path = tmp_path / name
+    path.write_text(text)
+    return path
+
+
+def _error(tmp_path, data) -> InputError:
+    path = _write(tmp_path, yaml.safe_dump(data) if not isinstance(data, str) else data)
+    with pytest.raises(InputError) as info:
+        build_system(load_case(path))
+    message = str(info.value)
+    assert message.startswith(str(path)), message
+    assert "\n" not in message
+    return info.value
+
+
+BAD_CASES = [
+    ({"model": {"base": {"type": "free"}}}, "model.urdf", "required"),
+    ({"model": {"urdf": PLANAR, "bas": {"type": "free"}}}, "model.bas", "unknown key"),
+    ({"modle": {"urdf": PLANAR}}, "modle", "unknown key"),
+    ({"model": {"urdf": PLANAR, "base": {"type": "floating"}}}, "model.base.type", "free"),
+    ({"model": {"urdf": PLANAR, "base": {"type": "free", "stiffness": 3.0}}},
+     "model.base.stiffness", "flexible base only"),
+    ({"model": {"urdf": PLANAR, "base": {"type": "fixed", "dofs": "planar"}}},
+     "model.base.dofs", "does not apply"),
+    ({"model": {"urdf": PLANAR, "base": {"type": "flexible", "dofs": "planar"}}},
+     "model.base.stiffness", "required"),
+    ({"model": {"urdf": FLEX, "base": {"type": "flexible", "dofs": ["x", "yaw"],
+                                        "stiffness": [[1.0, 2.0], [0.0, 1.0]]}}},
+     "model.base.stiffness", "symmetric"),
+    ({"model": {"urdf": FLEX, "base": {"type": "flexible", "dofs": ["x", "yaw"],
+                                        "stiffness": [[1.0, 2.0], [2.0, 1.0]]}}},
+     "model.base.stiffness", "positive definite"),
+    ({"model": {"urdf": FLEX, "base": {"type": "flexible", "dofs": ["yaw"], "stiffness": 1.0,
+                                        "damping": -1.0}}}, "model.base.damping", "semi-definite"),
+    ({"model": {"urdf": FLEX, "base": {"type": "flexible", "dofs": ["x", "yaw"],
+                                        "stiffness": [1.0, 2.0, 3.0]}}},
+     "model.base.stiffness", "2 entries"),
+    ({"model": {"urdf": PLANAR, "base": {"type": "free", "dofs": ["x", "spin"]}}},
+     "model.base.dofs", "spin"),
+    ({"model": {"urdf": FLEX, "passive_joints": [{"name": "joint7"}]}},
+     "model.passive_joints.0.name", "joint7"),
+    ({"model": {"urdf": FLEX, "passive_joints": [{"name": "joint1", "stiffness": -2.0}]}},
+     "model.passive_joints.0.stiffness", "greater than or equal"),
+    ({"model": {"urdf": FLEX, "passive_joints": ["joint1", "joint2"]}},
+     "model.passive_joints", "nothing is actuated"),
+    ({"model": {"urdf": FLEX, "secondary_joints": ["elbow"]}}, "model.secondary_joints.0",
+     "elbow"),
+    ({"model": {"urdf": FLEX, "end_effector": "hand"}}, "model.end_effector.frame", "hand"),
+    ({"model": {"urdf": FLEX, "end_effector": {"frame": "tip", "components": ["x", "w"]}}},
+     "model.end_effector.components", "'w'"),
+    ({"model": {"urdf": FLEX, "gravity": [0.0, 1.0]}}, "model.gravity", "at least 3"),
+    ({"model": {"urdf": FLEX, "payload": {"mass": -1.0}}}, "model.payload.mass", "greater"),
+    ({"model": {"urdf": FLEX}, "task": {"start": ["a", 1.0]}}, "task.start.0", "number"),
+    ({"model": {"urdf": FLEX}, "task": {"duration": -1.0}}, "task.duration", "positive"),
+    ({"model": {"urdf": FLEX}, "task": {"duration": {"min": 3.0, "max": 1.0}}},
+     "task.duration.max", "smaller"),
+    ({"model": {"urdf": FLEX}, "task": {"rest": "jerk"}}, "task.rest", "velocity"),
+    ({"model": {"urdf": FLEX}, "task": {"goal": {"position": [1.0, 2.0]}}},
+     "task.goal.position", "3 items"),
+    ({"model": {"urdf": FLEX}, "objective": {"base_reaction": -1.0}},
+     "objective.base_reaction", ">= 0"),
+    ({"model": {"urdf": FLEX}, "objective": {"speed": 1.0}}, "objective.speed", "unknown key"),
+    ({"model": {"urdf": FLEX}, "transcription": {"method": "euler"}},
+     "transcription.method", "hermite-simpson"),
+    ({"model": {"urdf": FLEX}, "warm_start": "magic"}, "warm_start.kind", "reactionless"),
+    ({"model": {"urdf": str(MODELS / "missing.urdf")}}, "model.urdf", "not found"),
+]
+
+
+@pytest.mark.parametrize("data, field, words", BAD_CASES,
+                         ids=[f"{c[1]}-{i}" for i, c in enumerate(BAD_CASES)])
+def test_bad_case_names_file_and_field(tmp_path, data, field, words):
+    error = _error(tmp_path, data)
+    assert error.field == field
+    assert words in error.message
+
+
+def test_unparsable_urdf_and_yaml(tmp_path):
+    broken = _write(tmp_path, "<robot><link", "broken.urdf")
+    assert "not valid XML" in _error(tmp_path, {"model": {"urdf": str(broken)}}).message
+    no_robot = _write(tmp_path, "<notarobot/>", "norobot.urdf")
+    assert "<robot>" in _error(tmp_path, {"model": {"urdf": str(no_robot)}}).message
+    dangling = _write(tmp_path, '<robot name="x"><link name="a"/><joint name="j" '
+                      'type="revolute"><parent link="a"/><child link="b"/></joint></robot>',
+                      "dangling.urdf")
+    assert "cannot load" in _error(tmp_path, {"model": {"urdf": str(dangling)}}).message
+    floating = _write(tmp_path, '<robot name="x"><link name="a"/><link name="b"/><joint '
+                      'name="j" type="floating"><parent link="a"/><child link="b"/></joint>'
+                      "</robot>", "floating.urdf")
+    error = _error(tmp_path, {"model": {"urdf": str(floating)}})
+    assert error.field == "model.urdf" and "floating" in error.message
+    error = _error(tmp_path, "model: {urdf: [}")
+    assert "not valid YAML at line 1" in error.message
+    error = _error(tmp_path, "- just\n- a list\n")
+    assert "mapping" in error.message
+
+
+def test_urdf_path_is_relative_to_the_case_file(tmp_path):
+    (tmp_path / "sub").mkdir()
+    target = tmp_path / "robot.urdf"
+    target.write_text((MODELS / "flexible_base_2r.urdf").read_text())
+    case = load_case(_write(tmp_path / "sub", "model: {urdf: ../robot.urdf}\n"))
+    assert case.urdf_path == target.resolve()
+    assert case.name == "case"  # default: the file's stem
+    assert build_system(case).active == ["joint1", "joint2"]
+
+
+def test_stiffness_forms():
+    np.testing.assert_array_equal(as_matrix(2.0, 2, definite=True), 2 * np.eye(2))
+    np.testing.assert_array_equal(as_matrix([1.0, 3.0], 2, definite=True), np.diag([1.0, 3.0]))
+    full = [[2.0, 0.5], [0.5, 1.0]]
+    np.testing.assert_array_equal(as_matrix(full, 2, definite=True), np.array(full))
+    np.testing.assert_array_equal(as_matrix(0.0, 2, definite=False), np.zeros((2, 2)))
+    with pytest.raises(ValueError, match="positive definite"):
+        as_matrix(0.0, 2, definite=True)
+
+
+def test_coordinates_as_list_or_map():
+    names = ["a", "b", "c"]
+    np.testing.assert_array_equal(resolve_coordinates([1, 2, 3], names, file="f", field="x"),
+                                  [1, 2, 3])
+    np.testing.assert_array_equal(
+        resolve_coordinates({"c": 3, "a": 1, "b": 2}, names, file="f", field="x"), [1, 2, 3])
+    np.testing.assert_array_equal(
+        resolve_coordinates({"b": 2}, names, file="f", field="x", default=0.0), [0, 2, 0])
+    with pytest.raises(InputError, match="unknown coordinate 'd'"):
+        resolve_coordinates({"d": 1}, names, file="f", field="x")
+    with pytest.raises(InputError, match="missing coordinate 'a'"):
+        resolve_coordinates({"b": 1}, names, file="f", field="x")
+    with pytest.raises(InputError, match="expected 3 values"):
+        resolve_coordinates([1, 2], names, file="f", field="x")
+
+
+def test_python_api_mirrors_the_file():
+    from planner import Case, ModelSpec
+
+    case = Case(model=ModelSpec(urdf=FLEX, base={"type": "flexible", "dofs": ["yaw"],
+                                                 "stiffness": 200.0, "damping": 0.5},
+                                end_effector="tip"))
+    same = case_from_dict({"model": {"urdf": FLEX, "base": {"type": "flexible", "dofs": ["yaw"],
+                                                            "stiffness": 200.0, "damping": 0.5},
+                                     "end_effector": "tip"}})
+    assert case.model.base.stiffness.tolist() == same.model.base.stiffness.tolist() == [[200.0]]
+    assert case.model.end_effector.frame == "tip"
+    assert build_system(case).passive == ["base_yaw"]
+    assert case.objective.weights() == {"base_reaction": 1.0, "effort": 1e-3}

@@ -1,0 +1,103 @@
+"""The partitioned system: coordinate order, virtual base joints, continuous joints, payload."""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+import pytest
+from support import MODELS, reference_system, system_from_model
+
+from planner.system import load_urdf
+
+
+def test_coordinate_order_is_the_contract():
+    assert reference_system("planar_3r").passive == ["base_x", "base_y", "base_yaw"]
+    assert reference_system("spatial_7dof").passive == [
+        "base_x", "base_y", "base_z", "base_yaw", "base_pitch", "base_roll"]
+    assert reference_system("flexible_2r").passive == ["base_yaw"]
+    arm = reference_system("flexible_arm_2link")
+    assert arm.passive == ["link1_flex1", "link1_flex2", "link2_flex1", "link2_flex2"]
+    assert arm.active == ["joint1", "joint2"]
+    assert reference_system("free_joint_3r").passive == ["joint2"]
+    # explicit dofs are put in coordinate order whatever order the case lists them in
+    s = system_from_model({"urdf": "../../models/planar_3r_satellite.urdf",
+                           "base": {"type": "free", "dofs": ["roll", "x", "yaw"]}})
+    assert s.passive == ["base_x", "base_yaw", "base_roll"]
+
+
+def test_base_pose_is_translation_then_zyx_euler():
+    """base pose = (x, y, z) and R = Rz(yaw) Ry(pitch) Rx(roll)."""
+    s = reference_system("spatial_7dof")
+    model, data = s.model, s.model.createData()
+    p = np.array([0.1, -0.2, 0.3, 0.4, -0.5, 0.6])
+    x = s.full_configuration(p, np.zeros(7))
+    pin.forwardKinematics(model, data, x)
+    base = data.oMi[s.base_joint_id]
+    yaw, pitch, roll = p[3:]
+    R = pin.utils.rotate("z", yaw) @ pin.utils.rotate("y", pitch) @ pin.utils.rotate("x", roll)
+    np.testing.assert_allclose(base.rotation, R, atol=1e-14)
+    np.testing.assert_allclose(base.translation, p[:3], atol=1e-14)
+    np.testing.assert_allclose(pin.rpy.matrixToRpy(base.rotation), [roll, pitch, yaw], atol=1e-12)
+
+
+def test_virtual_base_carries_the_root_body_and_total_mass():
+    urdf = load_urdf(MODELS / "spatial_7dof_satellite.urdf", file="x")
+    s = reference_system("spatial_7dof")
+    total_urdf = urdf.inertias[0].mass + pin.computeTotalMass(urdf)
+    assert pin.computeTotalMass(s.model) == pytest.approx(total_urdf, rel=1e-14)
+    assert s.model.inertias[s.base_joint_id].mass == pytest.approx(urdf.inertias[0].mass)
+    assert s.root_link == "satellite"
+    fixed = reference_system("free_joint_3r")
+    assert fixed.base_joint_id == 0 and fixed.base_dofs == []
+
+
+def test_continuous_joint_is_one_unbounded_angle():
+    s = reference_system("long_reach_6r")
+    assert s.model.nq == s.model.nv == 12
+    j = s.model.getJointId("wrist_3_joint")
+    assert s.model.joints[j].nq == 1
+    limits = s.active_limits()
+    assert np.isinf(limits["lower"][-1]) and np.isinf(limits["upper"][-1])
+    assert limits["effort"][-1] == pytest.approx(28.0)
+    # at angle t the planner's model is the URDF model at (cos t, sin t)
+    urdf = load_urdf(MODELS / "long_reach_6r.urdf", file="x")
+    q = np.array([0.3, -1.0, 1.2, -0.4, 0.7, 2.5])
+    ours_data, urdf_data = s.model.createData(), urdf.createData()
+    pin.framesForwardKinematics(s.model, ours_data, s.full_configuration(np.zeros(6), q))
+    pin.framesForwardKinematics(urdf, urdf_data, np.concatenate([q[:5], [np.cos(2.5),
+                                                                         np.sin(2.5)]]))
+    ours = ours_data.oMf[s.model.getFrameId("tool0")]
+    np.testing.assert_allclose(ours.homogeneous, urdf_data.oMf[urdf.getFrameId("tool0")]
+                               .homogeneous, atol=1e-12)
+
+
+def test_passive_stiffness_and_damping_blocks():
+    s = reference_system("long_reach_6r")
+    np.testing.assert_array_equal(np.diag(s.stiffness), [2e5, 2e5, 2e5, 4e4, 4e4, 4e4])
+    arm = reference_system("flexible_arm_2link")
+    np.testing.assert_array_equal(np.diag(arm.stiffness), [150, 150, 75, 75])
+    np.testing.assert_array_equal(np.diag(arm.damping), [0.05, 0.05, 0.02, 0.02])
+    p, pd = np.array([0.01, 0.0, -0.02, 0.0]), np.array([0.0, 1.0, 0.0, 0.0])
+    np.testing.assert_allclose(arm.passive_forces(p, pd), [-1.5, -0.05, 1.5, 0.0])
+    np.testing.assert_allclose(np.array(arm.equations.passive_force(p, pd)).ravel(),
+                               arm.passive_forces(p, pd))
+
+
+def test_payload_is_fixed_to_the_end_effector():
+    plain = reference_system("flexible_2r")
+    loaded = system_from_model({"urdf": "../../models/flexible_base_2r.urdf",
+                                "base": {"type": "flexible", "dofs": ["yaw"], "stiffness": 200.0},
+                                "end_effector": "tip", "payload": {"mass": 1.5,
+                                                                   "com": [0.1, 0.0, 0.0]}})
+    assert pin.computeTotalMass(loaded.model) == pytest.approx(
+        pin.computeTotalMass(plain.model) + 1.5)
+    # a point mass 0.1 m beyond the tip (x = 1.3 m, arm straight): base inertia grows by m r^2
+    H_plain = float(plain.equations.mass_matrix([0.0], [0.0, 0.0])[0])
+    H_loaded = float(loaded.equations.mass_matrix([0.0], [0.0, 0.0])[0])
+    assert H_loaded - H_plain == pytest.approx(1.5 * 1.3**2, rel=1e-12)
+
+
+def test_default_end_effector_is_the_last_link():
+    s = system_from_model({"urdf": "../../models/free_joint_3r.urdf"})
+    assert s.frame == "tip"
+    assert s.components == ["x", "y", "z", "roll", "pitch", "yaw"]
