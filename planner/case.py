@@ -251,7 +251,7 @@ class Task(Strict):
     duration: float | Duration = 5.0
     start: Coordinates | None = None
     goal: Coordinates | OperationalGoal | None = None
-    passive_start: PassiveState | None = None
+    passive_start: PassiveState | Literal["equilibrium"] | None = None
     passive_goal: PassiveGoal | None = None
     rest: Literal["velocity", "acceleration"] = "velocity"
     goal_tolerance: float = Field(1e-6, gt=0.0)

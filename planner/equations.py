@@ -131,6 +131,16 @@ class EquationsOfMotion:
         return self._function("momentum", ["p", "q", "pd", "qd"], {"h": h, "com": com})
 
     @cached_property
+    def potential_energy(self) -> ca.Function:
+        """(p, q) -> V = 1/2 p^T K p - M g . com: springs and gravity (zero at p = 0, com = 0)."""
+        s = self.system
+        com = self.symbolic.center_of_mass(self._x, self.kinematics)
+        gravity = ca.DM(self.symbolic.gravity)
+        V = 0.5 * ca.bilin(ca.DM(s.stiffness), self.p, self.p) \
+            - self.symbolic.total_mass() * ca.dot(gravity, com)
+        return self._function("potential_energy", ["p", "q"], {"V": V})
+
+    @cached_property
     def kinetic_energy(self) -> ca.Function:
         """(p, q, pd, qd) -> T = 1/2 v^T H v."""
         H_p, H_pq, H_q = self.mass_matrix(self.p, self.q)

@@ -131,6 +131,13 @@ class PartitionedSystem:
         return EquationsOfMotion(self)
 
     @cached_property
+    def point_functions(self):
+        """Per-point functions of the collocation NLP (built once, lazily)."""
+        from planner.pointwise import PointFunctions
+
+        return PointFunctions(self)
+
+    @cached_property
     def formulation(self):
         """The paper's quantities (13)-(37) as CasADi functions (built once, lazily)."""
         from planner.formulation import Formulation

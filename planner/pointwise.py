@@ -1,0 +1,114 @@
+"""Per-point CasADi functions of the collocation NLP, built once per system and reused for every
+grid, scheme, objective weighting and solve.
+
+A collocation point's variables are ``z = [p, q, pd, qd, pdd, qdd]``. ``constraint(lift)`` returns,
+in one graph (the RNEA is shared): the passive rows of (1) as a residual ``tau_p - F_p`` (= 0 is
+the dynamics constraint), the active rows ``tau_q`` (the joint torques) and, with ``lift``, the
+wrench the arm exerts on the base (``EquationsOfMotion.base_wrench``). ``point_jacobian`` and
+``point_hessian`` are its derivatives in z: the Jacobian of the stacked outputs and the Hessian
+of their combination with multipliers, which the NLP scatters into its own derivatives.
+"""
+
+from __future__ import annotations
+
+from functools import cached_property
+
+import casadi as ca
+
+
+class PointFunctions:
+    def __init__(self, system) -> None:
+        self.system = system
+        m, n = system.m, system.n
+        self.nv = m + n
+        self.z = ca.SX.sym("z", 3 * self.nv)
+        self.w = ca.SX.sym("w", 3 + m)
+        zs = ca.vertsplit(self.z, [0, m, m + n, 2 * m + n, 2 * m + 2 * n, 3 * m + 2 * n,
+                                   3 * (m + n)])
+        self.p, self.q, self.pd, self.qd, self.pdd, self.qdd = zs
+        self._functions: dict = {}
+
+    def _outputs(self, lift: bool) -> list[ca.SX]:
+        eq = self.system.equations
+        args = (self.p, self.q, self.pd, self.qd, self.pdd, self.qdd)
+        tau_p, tau_q = eq.inverse_dynamics(*args)
+        outputs = [tau_p - eq.passive_force(self.p, self.pd), tau_q]
+        if lift:
+            outputs.append(eq.base_wrench(*args))
+        return outputs
+
+    def constraint_rows(self, lift: bool) -> int:
+        return self.system.m + self.system.n + (6 if lift else 0)
+
+    def constraint(self, lift: bool) -> ca.Function:
+        """z -> residual (m), tau (n)[, wrench (6)]."""
+        return self._cached(("constraint", lift), lambda: ca.Function(
+            "constraint", [self.z], self._outputs(lift), ["z"],
+            ["residual", "tau", "wrench"][:3 if lift else 2]))
+
+    def point_jacobian(self, lift: bool) -> ca.Function:
+        """z -> d[residual; tau; wrench]/dz."""
+        def build():
+            stacked = ca.vertcat(*self._outputs(lift))
+            return ca.Function("point_jacobian", [self.z], [ca.jacobian(stacked, self.z)])
+        return self._cached(("jacobian", lift), build)
+
+    def point_hessian(self, lift: bool) -> ca.Function:
+        """(z, lam) -> d^2 (lam . [residual; tau; wrench]) / dz^2, full symmetric pattern."""
+        def build():
+            stacked = ca.vertcat(*self._outputs(lift))
+            lam = ca.SX.sym("lam", stacked.shape[0])
+            H = ca.hessian(ca.dot(lam, stacked), self.z)[0]
+            return ca.Function("point_hessian", [self.z, lam], [H])
+        return self._cached(("hessian", lift), build)
+
+    def _cached(self, key, build):
+        if key not in self._functions:
+            self._functions[key] = build()
+        return self._functions[key]
+
+    @cached_property
+    def point(self) -> ca.Function:
+        eq = self.system.equations
+        m = self.system.m
+        args = (self.p, self.q, self.pd, self.qd, self.pdd, self.qdd)
+        tau_p, tau_q = eq.inverse_dynamics(*args)
+        F_p = eq.passive_force(self.p, self.pd)
+        wrench = eq.base_wrench(*args)
+        w = self.w
+        cost = (w[0] * ca.sumsqr(wrench[:3]) + w[1] * ca.sumsqr(wrench[3:])
+                + ca.dot(w[2:2 + m], self.pd**2) + w[2 + m] * ca.sumsqr(tau_q))
+        return ca.Function("point", [self.z, self.w], [tau_p - F_p, tau_q, cost],
+                           ["z", "w"], ["residual", "tau", "cost"])
+
+    @cached_property
+    def wrench(self) -> ca.Function:
+        eq = self.system.equations
+        wrench = eq.base_wrench(self.p, self.q, self.pd, self.qd, self.pdd, self.qdd)
+        return ca.Function("wrench", [self.z], [wrench], ["z"], ["wrench"])
+
+    @cached_property
+    def residual_energy(self) -> ca.Function:
+        """(p, q, pd, p_eq) -> 1/2 p'^T H_p p' + V(p) - V(p_eq), the arm locked at q."""
+        eq = self.system.equations
+        p_eq = ca.SX.sym("p_eq", self.system.m)
+        H_p = eq.mass_matrix(self.p, self.q)[0]
+        V = eq.potential_energy(self.p, self.q)
+        V_eq = eq.potential_energy(p_eq, self.q)
+        energy = 0.5 * ca.bilin(H_p, self.pd, self.pd) + V - V_eq
+        return ca.Function("residual_energy", [self.p, self.q, self.pd, p_eq], [energy],
+                           ["p", "q", "pd", "p_eq"], ["energy"])
+
+    @cached_property
+    def equilibrium(self) -> ca.Function:
+        """(p, q) -> K p + g_p(p, q): zero where the passive coordinates rest, arm locked at q."""
+        eq = self.system.equations
+        zero_m, zero_n = ca.SX.zeros(self.system.m), ca.SX.zeros(self.system.n)
+        c_p = eq.bias(self.p, self.q, zero_m, zero_n)[0]  # gravity only, at rest
+        return ca.Function("equilibrium", [self.p, self.q],
+                           [ca.mtimes(ca.DM(self.system.stiffness), self.p) + c_p],
+                           ["p", "q"], ["residual"])
+
+    @cached_property
+    def end_effector(self) -> ca.Function:
+        return self.system.equations.end_effector

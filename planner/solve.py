@@ -1,0 +1,311 @@
+"""NLP assembly, warm start, IPOPT, and the verified ``Plan``.
+
+``CollocationNLP(problem, transcription)`` builds the nonlinear program once (per-point
+functions of the system mapped over the collocation points, the scheme's linear defects, the
+bounds) and can then be solved repeatedly from different initial guesses. ``solve(case)`` is the
+whole job: build, warm-start, solve, replay (``planner.simulate``), and report a status that a
+replay which contradicts the plan can never make ``optimal``.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from typing import Any
+
+import casadi as ca
+import numpy as np
+
+from planner.case import Case, load_case
+from planner.errors import InputError
+from planner.integrate import dopri5
+from planner.problem import PlanningProblem, build_problem, static_equilibrium
+from planner.reactionless import JointPath, reactionless_path, straight_path
+from planner.simulate import NumericDynamics, Replay, replay
+from planner.system import build_system
+from planner.nlp import CollocationNLP
+from planner.transcription import Trajectory, Transcription, make_transcription
+
+VERIFIED = ("optimal", "acceptable")
+IPOPT_STATUS = {
+    "Solve_Succeeded": "optimal",
+    "Solved_To_Acceptable_Level": "acceptable",
+    "Infeasible_Problem_Detected": "infeasible",
+}
+
+
+# -- warm starts -------------------------------------------------------------------------------
+
+
+def goal_configuration(problem: PlanningProblem) -> np.ndarray:
+    """The active goal: task.goal, or for an operational goal a numeric IK solution
+    (damped least squares on the selected components, passive coordinates at the start)."""
+    if problem.q_goal is not None:
+        return problem.q_goal
+    import pinocchio as pin
+
+    system, goal = problem.system, problem.task_goal
+    model, data = system.model, system.model.createData()
+    q = problem.q_start.copy()
+    for _ in range(200):
+        x = system.full_configuration(problem.p_start, q)
+        pin.framesForwardKinematics(model, data, x)
+        oMf = data.oMf[system.frame_id]
+        error = []
+        if goal.position is not None:
+            error.append((oMf.translation - goal.position)[goal.position_rows])
+        if goal.rotation is not None:
+            error.append((pin.log3(oMf.rotation @ goal.rotation.T))[goal.rotation_rows])
+        e = np.concatenate(error)
+        if np.abs(e).max() < 1e-10:
+            break
+        J = pin.computeFrameJacobian(model, data, x, system.frame_id, pin.LOCAL_WORLD_ALIGNED)
+        rows = list(goal.position_rows) + [3 + r for r in goal.rotation_rows]
+        Jq = J[rows][:, system.active_index]
+        step = Jq.T @ np.linalg.solve(Jq @ Jq.T + 1e-6 * np.eye(len(rows)), -e)
+        q = np.clip(q + step, problem.position_lower, problem.position_upper)
+    return q
+
+
+def warm_start(problem: PlanningProblem, transcription: Transcription, spec):
+    """The initial guess of ``spec.kind``: (trajectory, torques and base wrenches at the
+    collocation points) or None, and a description of what it was."""
+    info: dict[str, Any] = {"kind": spec.kind}
+    if spec.kind == "none":
+        return None, info
+    q_goal = goal_configuration(problem)
+    T = problem.duration
+    system = problem.system
+    if spec.kind == "linear":
+        path = straight_path(problem.q_start, q_goal, T)
+    else:
+        law = reactionless_path(system, problem.q_start, q_goal, problem.p_start, T,
+                                null_space=spec.null_space, gain=spec.gain, rtol=1e-7)
+        path = law.path
+        info.update({"gain": spec.gain, **law.describe()})
+    return fill_passive(problem, transcription, path, T), info
+
+
+def fill_passive(problem: PlanningProblem, transcription: Transcription, path: JointPath,
+                 T: float):
+    """Knot (and midpoint) values of an active path, with the passive states that the passive
+    dynamics produce under it (replayed from the passive start); and the joint torques and base
+    wrenches at the collocation points."""
+    system = problem.system
+    m = system.m
+    dyn = NumericDynamics(system)
+    times = transcription.point_times(T)
+    q, qd, qdd = path(times)
+    if m:
+        def rhs(t, y):
+            qt, qdt, qddt = (a[0] for a in path(np.array([t])))
+            return np.concatenate([y[m:], dyn.passive_acceleration(y[:m], y[m:], qt, qdt,
+                                                                   qddt)])
+
+        # a guess, not a replay: loose tolerances
+        y0 = np.concatenate([problem.p_start, problem.pd_start])
+        try:
+            y = dopri5(rhs, 0.0, y0, T, rtol=1e-5, atol=1e-8)(times)
+        except RuntimeError:
+            y = np.tile(y0, (len(times), 1))
+        if not np.all(np.isfinite(y)):
+            y = np.tile(y0, (len(times), 1))
+        p, pd = y[:, :m], y[:, m:]
+        pdd = np.array([dyn.passive_acceleration(p[i], pd[i], q[i], qd[i], qdd[i])
+                        for i in range(len(times))])
+    else:
+        p = pd = pdd = np.zeros((len(times), 0))
+    N1 = transcription.intervals + 1
+    pos, vel, accel = np.hstack([p, q]), np.hstack([pd, qd]), np.hstack([pdd, qdd])
+    tau, wrench = zip(*(dyn.torques_and_wrench(p[i], q[i], pd[i], qd[i], pdd[i], qdd[i])
+                        for i in range(len(times))), strict=True)
+    traj = Trajectory(t=times[:N1], pos=pos[:N1], vel=vel[:N1], acc=accel[:N1],
+                      mid_acc=accel[N1:] if transcription.has_midpoints else None)
+    return traj, np.array(tau), np.array(wrench)
+
+
+# -- the plan ----------------------------------------------------------------------------------
+
+
+@dataclass
+class Plan:
+    """A planned motion, its replay and its verdict."""
+
+    problem: PlanningProblem
+    transcription: Transcription
+    status: str
+    ipopt_status: str
+    iterations: int
+    build_time_s: float
+    solve_time_s: float
+    trajectory: Trajectory  # all coordinates, passive first
+    tau: np.ndarray  # at the collocation points (knots, then midpoints)
+    objective: dict[str, float]
+    warm_start: dict
+    solver_stats: dict
+    p_equilibrium: np.ndarray | None = None
+    replay: Replay | None = None
+    metrics: dict = field(default_factory=dict)
+    attempts: list[dict] = field(default_factory=list)
+
+    @property
+    def system(self):
+        return self.problem.system
+
+    @property
+    def verified(self) -> bool:
+        return self.status in VERIFIED
+
+    @property
+    def duration(self) -> float:
+        return float(self.trajectory.t[-1])
+
+    def active_trajectory(self) -> Trajectory:
+        m = self.system.m
+        tr = self.trajectory
+        return Trajectory(tr.t, tr.pos[:, m:], tr.vel[:, m:], tr.acc[:, m:],
+                          None if tr.mid_acc is None else tr.mid_acc[:, m:])
+
+    def knots(self, name: str) -> np.ndarray:
+        """Knot values of q, qd, qdd, p, pd, pdd (rows = knots)."""
+        m, tr = self.system.m, self.trajectory
+        block = {"q": tr.pos, "p": tr.pos, "qd": tr.vel, "pd": tr.vel, "qdd": tr.acc,
+                 "pdd": tr.acc}[name]
+        return block[:, m:] if name.startswith("q") else block[:, :m]
+
+    def midpoints(self) -> dict[str, np.ndarray] | None:
+        """Hermite-Simpson midpoint values (rows = intervals)."""
+        if not self.transcription.has_midpoints:
+            return None
+        tr, m = self.trajectory, self.system.m
+        K = self.transcription.intervals + 1
+        h = tr.t[1] - tr.t[0]
+        ends = (tr.pos[:-1], tr.vel[:-1], tr.acc[:-1], tr.pos[1:], tr.vel[1:], tr.acc[1:])
+        pos_c, vel_c = self.transcription.midpoint_state(*ends, h)
+        return {"t": 0.5 * (tr.t[:-1] + tr.t[1:]), "q": pos_c[:, m:], "qd": vel_c[:, m:],
+                "qdd": tr.mid_acc[:, m:], "p": pos_c[:, :m], "pd": vel_c[:, :m],
+                "pdd": tr.mid_acc[:, :m], "tau": self.tau[K:]}
+
+    def sample(self, name: str, grid: np.ndarray | None = None) -> np.ndarray:
+        """A planned quantity on a time grid (default: the knots), through the scheme's
+        interpolant: q, qd, qdd, p, pd, pdd (rows = times) or tau (linear between points)."""
+        grid = self.trajectory.t if grid is None else np.asarray(grid, dtype=float)
+        if name == "tau":
+            times = self.transcription.point_times(self.duration)
+            order = np.argsort(times)
+            return np.column_stack([np.interp(grid, times[order], self.tau[order, j])
+                                    for j in range(self.tau.shape[1])])
+        pos, vel, acc = self.transcription.interpolate(self.trajectory, grid)
+        m = self.system.m
+        block = {"q": pos, "p": pos, "qd": vel, "pd": vel, "qdd": acc, "pdd": acc}
+        if name not in block:
+            raise KeyError(f"unknown quantity '{name}' (q, qd, qdd, p, pd, pdd, tau)")
+        values = block[name]
+        return values[:, m:] if name.startswith("q") else values[:, :m]
+
+
+def _goal_error(problem: PlanningProblem, plan_q_T: np.ndarray, p_T: np.ndarray) -> float:
+    """Distance to the goal at T: joint space, or the operational goal's selected components
+    with the *replayed* passive coordinates."""
+    if problem.q_goal is not None:
+        return float(np.abs(plan_q_T - problem.q_goal).max())
+    import pinocchio as pin
+
+    system, goal = problem.system, problem.task_goal
+    data = system.model.createData()
+    pin.framesForwardKinematics(system.model, data, system.full_configuration(p_T, plan_q_T))
+    oMf = data.oMf[system.frame_id]
+    errors = []
+    if goal.position is not None:
+        errors.append(np.abs(oMf.translation - goal.position)[goal.position_rows])
+    if goal.rotation is not None:
+        errors.append(np.abs(pin.log3(goal.rotation.T @ oMf.rotation))[goal.rotation_rows])
+    return float(np.concatenate(errors).max())
+
+
+def verify(plan: Plan, extra: float = 3.0) -> Plan:
+    """Replay the plan and set its metrics and status (never ``optimal`` if the replay
+    deviates by more than ``solver.replay_tolerance``)."""
+    problem = plan.problem
+    m = problem.system.m
+    mids = plan.midpoints()
+    result = replay(problem.system, plan.transcription, plan.active_trajectory(),
+                    problem.p_start, problem.pd_start, plan_p=plan.knots("p"),
+                    plan_mid_p=None if mids is None else mids["p"], extra=extra)
+    plan.replay = result
+    q_T = plan.knots("q")[-1]
+    plan.metrics = result.metrics(problem.system, _goal_error(problem, q_T, result.p[-1]
+                                                              if m else np.zeros(0)))
+    tolerance = problem.case.solver.replay_tolerance
+    if plan.status in VERIFIED and result.deviation > tolerance:
+        plan.status = "unverified"
+    return plan
+
+
+def solve_problem(problem: PlanningProblem, *, refine: bool = False, quiet: bool = False,
+                  extra: float = 3.0) -> Plan:
+    """Build, warm-start, solve and verify; with ``refine``, double the intervals (up to three
+    times) while the replay contradicts the plan."""
+    case = problem.case
+    intervals = case.transcription.intervals
+    attempts = []
+    plan = None
+    for attempt in range(4 if refine else 1):
+        transcription = make_transcription(case.transcription.method, intervals * 2**attempt)
+        nlp = CollocationNLP(problem, transcription, ipopt=case.solver.ipopt, quiet=quiet)
+        guess = initial_guess(nlp, case.warm_start)
+        raw = nlp.solve(guess.pop("w"))
+        info = guess
+        plan = make_plan(nlp, raw, info)
+        verify(plan, extra=extra)
+        attempts.append({"intervals": transcription.intervals, "status": plan.status,
+                         "replay_deviation": plan.metrics["replay_deviation"],
+                         "iterations": plan.iterations})
+        plan.attempts = list(attempts)
+        if plan.status != "unverified":
+            break
+    return plan
+
+
+def initial_guess(nlp: CollocationNLP, spec) -> dict:
+    """The warm start as a decision vector (``w``, None for IPOPT's default) and its record."""
+    problem = nlp.problem
+    start = time.perf_counter()
+    guess, info = warm_start(problem, nlp.transcription, spec)
+    if guess is None:
+        return {"w": None, **info, "time_s": time.perf_counter() - start}
+    traj, tau, wrench = guess
+    p_eq = static_equilibrium(problem.system, goal_configuration(problem)) \
+        if nlp.layout.equilibrium else None
+    w = nlp.guess_from(traj, tau, wrench if nlp.layout.n_wrench else None, problem.duration,
+                       p_eq)
+    return {"w": w, **info, "time_s": time.perf_counter() - start}
+
+
+def make_plan(nlp: CollocationNLP, raw: dict, warm: dict) -> Plan:
+    stats = raw["stats"]
+    traj, tau, _, p_eq = nlp.unpack(raw["w"])
+    ipopt_status = str(stats.get("return_status", "unknown"))
+    status = IPOPT_STATUS.get(ipopt_status, "failed")
+    solver_stats = {k: v for k, v in stats.items()
+                    if isinstance(v, (int, float, str, bool)) and not k.startswith("_")}
+    solver_stats["objective"] = raw["f"]
+    return Plan(problem=nlp.problem, transcription=nlp.transcription, status=status,
+                ipopt_status=ipopt_status, iterations=int(stats.get("iter_count", 0)),
+                build_time_s=nlp.build_time, solve_time_s=raw["solve_time"], trajectory=traj,
+                tau=tau, objective={"total": raw["f"], **nlp.objective_terms(raw["w"])},
+                warm_start=warm, solver_stats=solver_stats, p_equilibrium=p_eq)
+
+
+def solve(case: Case | str, *, refine: bool = False, quiet: bool = False,
+          extra: float = 3.0) -> Plan:
+    """Plan the case's motion (see ``solve_problem``)."""
+    if not isinstance(case, Case):
+        case = load_case(case)
+    system = build_system(case)
+    problem = build_problem(case, system)
+    if case.warm_start.null_space == "attitude" and not (
+            system.has_free_base and system.base_rotation_dofs):
+        raise InputError("the attitude-only null space needs a free base with rotation dofs",
+                         file=case.label, field="warm_start.null_space")
+    return solve_problem(problem, refine=refine, quiet=quiet, extra=extra)
