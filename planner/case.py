@@ -351,6 +351,8 @@ class WarmStart(Strict):
 class Solver(Strict):
     ipopt: dict[str, Any] = Field(default_factory=dict)
     replay_tolerance: float = Field(1e-4, gt=0.0)
+    compile: bool | Literal["auto"] = "auto"  # per-point derivatives compiled to C
+    derivatives: Literal["structured", "casadi"] = "structured"
 
 
 class Case(Strict):

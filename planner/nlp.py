@@ -21,6 +21,7 @@ the whole graph. ``derivatives="casadi"`` lets CasADi differentiate the expanded
 
 from __future__ import annotations
 
+import os
 import time
 from dataclasses import dataclass
 from typing import Any
@@ -31,6 +32,14 @@ import numpy as np
 from planner import objectives
 from planner.problem import PlanningProblem
 from planner.transcription import Trajectory, Transcription
+
+COMPILE_ABOVE = 40_000  # per-point derivative instructions above which "auto" compiles
+THREADS = max(1, min(2, os.cpu_count() or 1))
+
+
+def _mapped(function: ca.Function, K: int) -> ca.Function:
+    """``function`` over K points, on the machine's cores."""
+    return function.map(K, "thread", THREADS) if THREADS > 1 else function.map(K)
 
 
 @dataclass(frozen=True)
@@ -44,12 +53,13 @@ class Layout:
     points: int
     n_tau: int
     n_wrench: int  # 6 when the base wrench is lifted, else 0
+    mid_rows: int  # rows of the midpoint block: 3 nv (separated) or m (compressed)
     free_time: bool
     equilibrium: int  # size of p_eq (0 when not a variable)
 
     def sizes(self) -> list[tuple[str, int, int]]:
         """(name, rows, columns) of the blocks, in order."""
-        return [("X", 3 * self.nv, self.knots), ("A", self.m, self.mids),
+        return [("X", 3 * self.nv, self.knots), ("M", self.mid_rows, self.mids),
                 ("tau", self.n_tau, self.points), ("wrench", self.n_wrench, self.points),
                 ("T", int(self.free_time), 1), ("p_eq", self.equilibrium, 1)]
 
@@ -81,8 +91,9 @@ class Layout:
         for name, rows, cols in self.sizes():
             if rows * cols == 0:
                 continue
-            value = np.broadcast_to(np.asarray(blocks.get(name, 0.0), dtype=float),
-                                    (rows, cols))
+            value = np.asarray(blocks.get(name, 0.0), dtype=float)
+            value = value.reshape(rows, cols, order="F") if value.size == rows * cols else \
+                np.broadcast_to(value, (rows, cols))
             parts.append(np.reshape(value, -1, order="F"))
         return np.concatenate(parts) if parts else np.zeros(0)
 
@@ -92,7 +103,8 @@ class CollocationNLP:
 
     def __init__(self, problem: PlanningProblem, transcription: Transcription, *,
                  ipopt: dict[str, Any] | None = None, quiet: bool = False,
-                 derivatives: str = "structured") -> None:
+                 derivatives: str = "structured", compile: bool | str = "auto",
+                 midpoints: str = "compressed") -> None:
         start = time.perf_counter()
         self.problem, self.transcription = problem, transcription
         system = self.system = problem.system
@@ -101,11 +113,14 @@ class CollocationNLP:
         nv = m + n
         N, K = transcription.intervals, transcription.points
         self.derivatives = "casadi" if problem.free_time else derivatives
+        self.compile = compile
+        self.compiled = False
         lift_wrench = bool(weights.reaction_force or weights.reaction_moment)
         self.uses_equilibrium = bool(weights.residual_vibration and problem.gravity_acts)
         self.layout = layout = Layout(
             nv=nv, m=m, knots=N + 1, mids=N if transcription.has_midpoints else 0, points=K,
-            n_tau=n, n_wrench=6 if lift_wrench else 0, free_time=problem.free_time,
+            n_tau=n, n_wrench=6 if lift_wrench else 0,
+            mid_rows=3 * nv if midpoints == "separated" else m, free_time=problem.free_time,
             equilibrium=m if self.uses_equilibrium else 0)
 
         w = self.w = ca.MX.sym("w", layout.size)
@@ -115,22 +130,31 @@ class CollocationNLP:
         h = T / N
         pos, vel, acc = X[:nv, :], X[nv:2 * nv, :], X[2 * nv:, :]
         ends = (pos[:, :-1], vel[:, :-1], acc[:, :-1], pos[:, 1:], vel[:, 1:], acc[:, 1:])
-        # Hermite-Simpson: only the passive midpoint accelerations are variables; the active ones
-        # are the knot mean, so the active motion is a C2 cubic spline. (Free active midpoint
-        # accelerations let IPOPT ring between knots and midpoints, exploiting the grid.)
+        # Hermite-Simpson: the active midpoint accelerations are the knot mean, so the active
+        # motion is a C2 cubic spline (free ones let IPOPT ring between knots and midpoints,
+        # exploiting the grid); the passive ones are free, fixed by the dynamics there.
+        # "compressed": the midpoint states are expressions of the knots (fewer variables);
+        # "separated": they are variables tied to the knots by linear constraints (each point's
+        # Hessian block stays its own).
         A_mid = None
         points = X
+        links = []
         if transcription.has_midpoints:
-            A_mid = ca.vertcat(b["A"], 0.5 * (acc[m:, :-1] + acc[m:, 1:])) if m else \
-                0.5 * (acc[:, :-1] + acc[:, 1:])
             pos_c, vel_c = transcription.midpoint_state(*ends, h)
-            points = ca.horzcat(X, ca.vertcat(pos_c, vel_c, A_mid))
+            mean_acc = 0.5 * (acc[m:, :-1] + acc[m:, 1:])
+            if midpoints == "separated":
+                Mz = b["M"]
+                links = [Mz[:nv, :] - pos_c, Mz[nv:2 * nv, :] - vel_c, Mz[2 * nv + m:, :] - mean_acc]
+            else:
+                Mz = ca.vertcat(pos_c, vel_c, *([b["M"]] if m else []), mean_acc)
+            A_mid = Mz[2 * nv:, :]
+            points = ca.horzcat(X, Mz)
         pos_defect, vel_defect = transcription.defects(*ends, A_mid, h)
         self._points = points
 
         pf = system.point_functions
         constraint = pf.constraint(lift_wrench)
-        outputs = constraint.map(K)(points)
+        outputs = _mapped(constraint, K)(points)
         residual, tau_z = outputs[0], outputs[1]
         lifted = [tau_z - b["tau"]]
         if lift_wrench:
@@ -174,7 +198,8 @@ class CollocationNLP:
         self._terms = ca.Function("terms", [w], list(terms.values()))
         objective = quadratic + f_T
 
-        g_blocks = [ca.vec(ca.vertcat(pos_defect, vel_defect)), ca.vec(point_rows), g_T]
+        g_blocks = [ca.vertcat(ca.vec(ca.vertcat(pos_defect, vel_defect)),
+                               *[ca.vec(link) for link in links]), ca.vec(point_rows), g_T]
         self.g = ca.vertcat(*g_blocks)
         self.f = objective
         self.n_defects = g_blocks[0].shape[0]
@@ -215,7 +240,8 @@ class CollocationNLP:
         z_size = 3 * layout.nv
         lifted = self._lifted_jacobian()  # d(point rows)/d(lifted tau, wrench) = -I
 
-        jac_pt, hess_pt = pf.point_jacobian(lift_wrench), pf.point_hessian(lift_wrench)
+        jac_pt, hess_pt = self._maybe_compiled(pf.point_jacobian(lift_wrench),
+                                               pf.point_hessian(lift_wrench))
         rows_pt = self.rows_per_point
         # per-point z-jacobian of the point rows: the constraint function's outputs stacked
         J_sp = jac_pt.sparsity_out(0)
@@ -231,7 +257,7 @@ class CollocationNLP:
         jac_T_fn = ca.Function("jac_T", [end.u], [ca.jacobian(end.constraints, end.u)])
         jac_T = ca.mtimes(jac_T_fn(u), Ud) if n_T else ca.MX(0, nw)
         Zm = ca.reshape(self._points, z_size, K)
-        J_vals = _nonzeros(jac_pt.map(K)(Zm))
+        J_vals = _nonzeros(_mapped(jac_pt, K)(Zm))
         J_points = ca.sparsity_cast(ca.mtimes(S_J, J_vals), J_global)
         n_pt_rows = rows_pt * K
         jac = ca.vertcat(D, ca.MX(n_pt_rows, nw), jac_T) + J_points + lifted
@@ -241,7 +267,7 @@ class CollocationNLP:
         lam_f, lam_g = ca.MX.sym("lam_f"), ca.MX.sym("lam_g", ng)
         lam_pts = ca.reshape(lam_g[self.n_defects:self.n_defects + n_pt_rows], rows_pt, K)
         lam_T = lam_g[self.n_defects + n_pt_rows:]
-        H_vals = _nonzeros(hess_pt.map(K)(Zm, lam_pts[:pf.constraint_rows(lift_wrench), :]))
+        H_vals = _nonzeros(_mapped(hess_pt, K)(Zm, lam_pts[:pf.constraint_rows(lift_wrench), :]))
         H_points = ca.sparsity_cast(ca.mtimes(S_H, H_vals), H_global)
         sigma, mu = ca.SX.sym("sigma"), ca.SX.sym("mu", n_T)
         f_end = sum(end.terms.values()) if end.terms else ca.SX(0)
@@ -251,6 +277,20 @@ class CollocationNLP:
         hess = H_points + lam_f * Q + ca.triu(ca.mtimes(ca.mtimes(Ud.T, H_T), Ud))
         hess_lag = ca.Function("hess_lag", [w, ca.MX.sym("p", 0), lam_f, lam_g], [hess])
         return {"jac_g": jac_g, "hess_lag": hess_lag}
+
+    def _maybe_compiled(self, *functions: ca.Function) -> list[ca.Function]:
+        """The per-point derivative functions, compiled to C when asked (``compile: true``),
+        or with ``auto`` when already cached or large (the compile is paid once per system,
+        then cached on disk)."""
+        from planner import codegen
+
+        if self.compile is False or self.compile == "never" or not codegen.compiler_available():
+            return list(functions)
+        large = sum(f.n_instructions() for f in functions) > COMPILE_ABOVE
+        if self.compile == "auto" and not (large or all(map(codegen.is_cached, functions))):
+            return list(functions)
+        self.compiled = True
+        return [codegen.compiled(f) for f in functions]
 
     def _lifted_jacobian(self) -> ca.DM:
         """The constant -I of the point rows ``tau(z_j) - tau_j`` (and wrench) in the lifted
@@ -299,9 +339,9 @@ class CollocationNLP:
             fix(slice(nv, nv + m), -1, 0.0)
         torque = np.repeat(problem.torque_limit[:, None], layout.points, axis=1)
         T_lo, T_hi = problem.duration_bounds
-        lower = layout.flatten(X=lo, A=-np.inf, tau=-torque, wrench=-np.inf, T=T_lo,
+        lower = layout.flatten(X=lo, M=-np.inf, tau=-torque, wrench=-np.inf, T=T_lo,
                                p_eq=-np.inf)
-        upper = layout.flatten(X=hi, A=np.inf, tau=torque, wrench=np.inf, T=T_hi, p_eq=np.inf)
+        upper = layout.flatten(X=hi, M=np.inf, tau=torque, wrench=np.inf, T=T_hi, p_eq=np.inf)
         return lower, upper
 
     def _constraint_bounds(self, n_terminal: int, terminal_bounds) -> tuple[np.ndarray,
@@ -326,8 +366,15 @@ class CollocationNLP:
         """A decision vector from a trajectory and the torques/wrenches at the points."""
         m = self.system.m
         X = np.vstack([traj.pos.T, traj.vel.T, traj.acc.T])
-        A = traj.mid_acc[:, :m].T if traj.mid_acc is not None else 0.0
-        return self.layout.flatten(X=X, A=A, tau=tau.T,
+        M = 0.0
+        if traj.mid_acc is not None:
+            h = traj.t[1] - traj.t[0]
+            ends = (traj.pos[:-1], traj.vel[:-1], traj.acc[:-1], traj.pos[1:], traj.vel[1:],
+                    traj.acc[1:])
+            pos_c, vel_c = self.transcription.midpoint_state(*ends, h)
+            M = np.vstack([pos_c.T, vel_c.T, traj.mid_acc.T]) if self.layout.mid_rows > m \
+                else traj.mid_acc[:, :m].T
+        return self.layout.flatten(X=X, M=M, tau=tau.T,
                                    wrench=0.0 if wrench is None else wrench.T, T=T,
                                    p_eq=0.0 if p_eq is None else p_eq)
 
@@ -340,8 +387,11 @@ class CollocationNLP:
         acc = X[2 * nv:].T
         mid_acc = None
         if self.transcription.has_midpoints:
-            passive = b["A"].T if b["A"] is not None else np.zeros((self.layout.mids, 0))
-            mid_acc = np.hstack([passive, 0.5 * (acc[:-1, m:] + acc[1:, m:])])
+            if self.layout.mid_rows > m:
+                mid_acc = b["M"][2 * nv:].T
+            else:
+                passive = b["M"].T if b["M"] is not None else np.zeros((self.layout.mids, 0))
+                mid_acc = np.hstack([passive, 0.5 * (acc[:-1, m:] + acc[1:, m:])])
         traj = Trajectory(t=t, pos=X[:nv].T, vel=X[nv:2 * nv].T, acc=acc, mid_acc=mid_acc)
         p_eq = b["p_eq"].ravel() if b["p_eq"] is not None else None
         return traj, b["tau"].T, T, p_eq

@@ -6,8 +6,10 @@ time-scaled with a rest-to-rest (quintic) profile over [0, T], which keeps it re
 null-space condition H_pq q' = 0 does not depend on the speed along the path). The null space is
 the attitude-only one for a free base with rotation dofs (the paper's m = 3 case), the full one
 otherwise. The attitude-only constraint is nonholonomic and this simple steering law can stall
-short of the goal: the path is then finished straight to the goal, and how far the reactionless
-part got is reported. A goal is *reactionlessly reachable* when the law ends within
+short of the goal: the path is then finished straight to the goal (the arm comes to rest where
+the law stalled, then moves straight; the time is split in proportion to the square roots of
+the two lengths, which equalizes their peak accelerations), and how far the reactionless part
+got is reported. A goal is *reactionlessly reachable* when the law ends within
 ``REACH_TOLERANCE`` of it.
 """
 
@@ -16,6 +18,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+
 from planner import formulation as fm
 from planner.integrate import CubicSpline, dopri5
 from planner.simulate import NumericDynamics
@@ -66,11 +69,35 @@ def quintic(s: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 
 
 @dataclass(frozen=True)
+class PathSequence:
+    """Rest-to-rest joint paths one after the other; same interface as ``JointPath``."""
+
+    parts: tuple[JointPath, ...]
+
+    @property
+    def duration(self) -> float:
+        return float(sum(part.duration for part in self.parts))
+
+    def __call__(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        t = np.atleast_1d(np.asarray(t, dtype=float))
+        starts = np.cumsum([0.0] + [part.duration for part in self.parts[:-1]])
+        which = np.clip(np.searchsorted(starts, t, side="right") - 1, 0, len(self.parts) - 1)
+        n = self.parts[0].samples.shape[1]
+        out = [np.zeros((len(t), n)) for _ in range(3)]
+        for i, part in enumerate(self.parts):
+            mask = which == i
+            if np.any(mask):
+                for slot, value in zip(out, part(t[mask] - starts[i]), strict=True):
+                    slot[mask] = value
+        return out[0], out[1], out[2]
+
+
+@dataclass(frozen=True)
 class ReactionlessPath:
     """The reactionless law's path toward the goal, finished straight if it stalled."""
 
     null_space: str  # full | attitude
-    path: JointPath
+    path: JointPath | PathSequence
     end: np.ndarray  # where the reactionless part ended
     remaining: float  # |q_goal - end|
     progress: float  # 1 - remaining / |q_goal - q_start|
@@ -121,17 +148,19 @@ def reactionless_path(system, q_start, q_goal, p_start, duration: float, *,
         samples, end = np.array([q_start, q_goal]), q_goal.copy()
     remaining = float(np.linalg.norm(q_goal - end))
     reached = remaining <= REACH_TOLERANCE
+    progress = 1.0 - remaining / distance if distance > 0 else 1.0
     if reached:
         samples[-1] = q_goal
-    elif len(samples) > 2:  # finish straight to the goal, with the same spacing
-        spacing = np.linalg.norm(samples[1] - samples[0])
-        count = max(2, int(np.ceil(remaining / spacing)) + 1)
-        samples = np.vstack([samples, end + np.linspace(0, 1, count)[1:, None] * (q_goal - end)])
+        path = JointPath(samples, duration)
     else:
-        samples = np.array([q_start, q_goal])
-    progress = 1.0 - remaining / distance if distance > 0 else 1.0
-    return ReactionlessPath(kind, JointPath(samples, duration), end, remaining, progress,
-                            reached)
+        law_part = JointPath(samples, 1.0)
+        if law_part.length < 1e-9:  # stalled at the start
+            path = straight_path(q_start, q_goal, duration)
+        else:
+            share = np.sqrt(law_part.length) / (np.sqrt(law_part.length) + np.sqrt(remaining))
+            path = PathSequence((JointPath(samples, duration * share),
+                                 straight_path(end, q_goal, duration * (1 - share))))
+    return ReactionlessPath(kind, path, end, remaining, progress, reached)
 
 
 SAMPLES = 400

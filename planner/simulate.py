@@ -17,10 +17,13 @@ from dataclasses import dataclass, field
 
 import numpy as np
 import pinocchio as pin
+
 from planner.integrate import dopri5
 from planner.problem import static_equilibrium
+from planner.transcription import Polynomial
 
-RTOL, ATOL = 1e-10, 1e-12
+RTOL, ATOL = 1e-9, 1e-12  # the motion (compared with the plan at 1e-4 and below)
+HOLD_RTOL, HOLD_ATOL = 1e-8, 1e-11  # the free vibration after the stop
 
 
 class NumericDynamics:
@@ -54,6 +57,8 @@ class NumericDynamics:
         coupled = pin.rnea(self.model, self.data, x, v, a)[self.P]
         H_p = pin.crba(self.model, self.data, x)[self._PP]
         F_p = -self._D @ pd - self._K @ p
+        if len(F_p) == 1:
+            return (F_p - coupled) / H_p[0]
         return np.linalg.solve(H_p, F_p - coupled)
 
     def torques_and_wrench(self, p, q, pd, qd, pdd, qdd) -> tuple[np.ndarray, np.ndarray]:
@@ -134,15 +139,6 @@ def replay(system, transcription, traj_active, p0, pd0, *, plan_p=None, plan_mid
     m = system.m
     t_knots = traj_active.t
 
-    def active(t):
-        pos, vel, acc = transcription.interpolate(traj_active, np.atleast_1d(t))
-        return pos[0], vel[0], acc[0]
-
-    def rhs(t, y):
-        q, qd, qdd = active(t)
-        p, pd = y[:m], y[m:]
-        return np.concatenate([pd, dyn.passive_acceleration(p, pd, q, qd, qdd)])
-
     y = np.concatenate([p0, pd0])
     knots_y = [y]
     fine_t, fine_y = [], []
@@ -151,6 +147,13 @@ def replay(system, transcription, traj_active, p0, pd0, *, plan_p=None, plan_mid
         t0, t1 = t_knots[k], t_knots[k + 1]
         grid = np.linspace(t0, t1, samples_per_interval + 1)
         if m:
+            active = Polynomial(transcription.position_polynomial(traj_active, k))
+
+            def rhs(t, y, active=active, t0=t0):
+                q, qd, qdd = active(t - t0)
+                return np.concatenate([y[m:], dyn.passive_acceleration(y[:m], y[m:], q, qd,
+                                                                       qdd)])
+
             sol = dopri5(rhs, t0, y, t1, rtol=RTOL, atol=ATOL)
             ys = sol(grid)
             mid_y.append(sol(0.5 * (t0 + t1))[0])
@@ -209,7 +212,8 @@ def _hold(dyn, result: Replay, q_final, extra: float, dt: float) -> None:
                                                                zero)])
 
     if extra > 0:
-        y = dopri5(rhs, 0.0, np.concatenate([p_T, pd_T]), times[-1], rtol=RTOL, atol=ATOL)(times)
+        y = dopri5(rhs, 0.0, np.concatenate([p_T, pd_T]), times[-1], rtol=HOLD_RTOL,
+                   atol=HOLD_ATOL)(times)
         p_hold, pd_hold = y[:, :m], y[:, m:]
     else:
         p_hold, pd_hold = p_T[None], pd_T[None]

@@ -13,17 +13,16 @@ import time
 from dataclasses import dataclass, field
 from typing import Any
 
-import casadi as ca
 import numpy as np
 
 from planner.case import Case, load_case
 from planner.errors import InputError
 from planner.integrate import dopri5
+from planner.nlp import CollocationNLP
 from planner.problem import PlanningProblem, build_problem, static_equilibrium
 from planner.reactionless import JointPath, reactionless_path, straight_path
 from planner.simulate import NumericDynamics, Replay, replay
 from planner.system import build_system
-from planner.nlp import CollocationNLP
 from planner.transcription import Trajectory, Transcription, make_transcription
 
 VERIFIED = ("optimal", "acceptable")
@@ -252,7 +251,8 @@ def solve_problem(problem: PlanningProblem, *, refine: bool = False, quiet: bool
     plan = None
     for attempt in range(4 if refine else 1):
         transcription = make_transcription(case.transcription.method, intervals * 2**attempt)
-        nlp = CollocationNLP(problem, transcription, ipopt=case.solver.ipopt, quiet=quiet)
+        nlp = CollocationNLP(problem, transcription, ipopt=case.solver.ipopt, quiet=quiet,
+                             derivatives=case.solver.derivatives, compile=case.solver.compile)
         guess = initial_guess(nlp, case.warm_start)
         raw = nlp.solve(guess.pop("w"))
         info = guess

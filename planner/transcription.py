@@ -83,6 +83,11 @@ class Transcription(ABC):
     def interpolate(self, traj: Trajectory, t: np.ndarray) -> tuple[np.ndarray, ...]:
         """(pos, vel, acc) of the scheme's interpolant at times t (rows = times)."""
 
+    @abstractmethod
+    def position_polynomial(self, traj: Trajectory, k: int) -> np.ndarray:
+        """Power-basis coefficients (rows: s^0, s^1, ...) of the interpolant's position on
+        interval k, s = t - t_k (the same interpolant as ``interpolate``, for fast replays)."""
+
     def _locate(self, traj: Trajectory, t: np.ndarray):
         t = np.clip(np.asarray(t, dtype=float), traj.t[0], traj.t[-1])
         h = traj.t[1] - traj.t[0]
@@ -108,6 +113,11 @@ class Trapezoidal(Transcription):
         v0, v1 = traj.vel[k], traj.vel[k + 1]
         acc = (v1 - v0) / h
         return traj.pos[k] + v0 * s + 0.5 * acc * s**2, v0 + acc * s, acc
+
+    def position_polynomial(self, traj: Trajectory, k: int) -> np.ndarray:
+        h = traj.t[k + 1] - traj.t[k]
+        acc = (traj.vel[k + 1] - traj.vel[k]) / h
+        return np.array([traj.pos[k], traj.vel[k], 0.5 * acc])
 
 
 class HermiteSimpson(Transcription):
@@ -141,6 +151,34 @@ class HermiteSimpson(Transcription):
         vel = traj.vel[k] + a0 * s + b * s**2 / 2 + c * s**3 / 3
         pos = traj.pos[k] + traj.vel[k] * s + a0 * s**2 / 2 + b * s**3 / 6 + c * s**4 / 12
         return pos, vel, acc
+
+    def position_polynomial(self, traj: Trajectory, k: int) -> np.ndarray:
+        h = traj.t[k + 1] - traj.t[k]
+        a0, ac, a1 = traj.acc[k], traj.mid_acc[k], traj.acc[k + 1]
+        b = (-3 * a0 + 4 * ac - a1) / h
+        c = 2 * (a0 - 2 * ac + a1) / h**2
+        return np.array([traj.pos[k], traj.vel[k], a0 / 2, b / 6, c / 12])
+
+
+class Polynomial:
+    """A vector polynomial in power basis with its first two derivatives (Horner)."""
+
+    def __init__(self, coefficients: np.ndarray) -> None:
+        c = np.asarray(coefficients, dtype=float)
+        powers = np.arange(len(c))[:, None]
+        self.c0 = c[::-1]
+        self.c1 = (c[1:] * powers[1:])[::-1]
+        self.c2 = (c[2:] * powers[2:] * (powers[2:] - 1))[::-1]
+
+    @staticmethod
+    def _horner(c: np.ndarray, s: float) -> np.ndarray:
+        out = c[0].copy()
+        for row in c[1:]:
+            out = out * s + row
+        return out
+
+    def __call__(self, s: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        return self._horner(self.c0, s), self._horner(self.c1, s), self._horner(self.c2, s)
 
 
 SCHEMES = {"hermite-simpson": HermiteSimpson, "trapezoidal": Trapezoidal}

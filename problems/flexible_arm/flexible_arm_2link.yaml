@@ -1,14 +1,13 @@
-# Flexible-arm manipulator: two links, each a chain of three rigid segments joined by virtual
-# elastic joints (lumped model of Yoshikawa and Hosoda). Joint stiffness k = EI / segment length:
-# link 1 EI = 40 N m^2 over 0.8/3 m -> 150 N m/rad; link 2 EI = 15 N m^2 over 0.2 m -> 75 N m/rad.
+# Flexible-arm manipulator: two links, each two rigid segments joined at mid-span by a virtual
+# elastic joint (lumped model of Yoshikawa and Hosoda). With these stiffnesses the arm's two
+# bending modes are at about 1.5 and 8.7 Hz (straight arm); 200 intervals resolve both (at 100
+# the replay deviates by 4e-4 rad: unverified).
 name: flexible_arm_2link
 model:
   urdf: ../../models/flexible_arm_2link.urdf
   passive_joints:
-    - {name: link1_flex1, stiffness: 150.0, damping: 0.05}
-    - {name: link1_flex2, stiffness: 150.0, damping: 0.05}
-    - {name: link2_flex1, stiffness: 75.0, damping: 0.02}
-    - {name: link2_flex2, stiffness: 75.0, damping: 0.02}
+    - {name: link1_flex, stiffness: 40.0, damping: 0.1}    # N m/rad, N m s/rad
+    - {name: link2_flex, stiffness: 15.0, damping: 0.02}
   end_effector:
     frame: tip
     components: [x, y]
@@ -16,3 +15,7 @@ task:
   duration: 2.0
   start: [0.0, 0.0]
   goal: [0.8, 0.6]
+objective:
+  residual_vibration: 1.0   # elastic energy left at T with the arm locked at the goal
+  effort: 1.0e-3
+transcription: {method: hermite-simpson, intervals: 200}

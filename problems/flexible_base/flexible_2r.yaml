@@ -16,3 +16,8 @@ task:
   duration: 2.0
   start: [0.0, 0.0]
   goal: [1.5707963267948966, -1.0471975511965976]
+objective:
+  residual_vibration: 1.0        # base energy left at T with the arm locked at the goal
+  effort: 1.0e-3
+limits:
+  torque: 5.0

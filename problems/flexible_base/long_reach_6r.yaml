@@ -1,16 +1,23 @@
 # Long-reach manipulator: a UR5-like 6R arm on the tip of a flexible boom, modelled as a 6-DOF
-# visco-elastic base (translational springs 2e5 N/m, rotational 4e4 N m/rad), under gravity.
+# visco-elastic base under gravity. Soft, lightly damped boom (about 2% of critical damping):
+# its modes lie between about 1.2 and 3 Hz. The boom starts sagged under the arm's weight
+# (passive_start: equilibrium) and the motion should leave it as still as possible.
 name: long_reach_6r
 model:
   urdf: ../../models/long_reach_6r.urdf
   base:
     type: flexible
     dofs: spatial
-    stiffness: [2.0e5, 2.0e5, 2.0e5, 4.0e4, 4.0e4, 4.0e4]
-    damping: [200.0, 200.0, 200.0, 40.0, 40.0, 40.0]
+    stiffness: [6.0e3, 6.0e3, 8.0e3, 600.0, 600.0, 400.0]   # N/m (x, y, z), N m/rad (yaw, pitch, roll)
+    damping: [26.0, 26.0, 30.0, 2.2, 2.2, 1.8]              # N s/m, N m s/rad
   end_effector: tool0
   gravity: [0.0, 0.0, -9.81]
 task:
   duration: 3.0
   start: [0.0, -1.2, 1.5, -1.9, -1.5708, 0.0]
   goal: [0.8, -1.0, 1.2, -1.8, -1.5708, 0.3]
+  passive_start: equilibrium    # the boom sags under the arm's weight before the motion
+objective:
+  residual_vibration: 1.0
+  effort: 1.0e-4
+transcription: {method: hermite-simpson, intervals: 100}   # 50 leave the 2.8 Hz mode unresolved

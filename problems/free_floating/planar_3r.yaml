@@ -14,3 +14,8 @@ task:
   duration: 5.0
   start: [0.0, 0.0, 0.0]
   goal: [1.0471975511965976, -0.7853981633974483, 0.5235987755982988]
+objective:
+  base_motion: {base_yaw: 1.0}   # integral of the satellite's yaw rate squared
+  effort: 1.0e-3
+limits:
+  torque: 10.0

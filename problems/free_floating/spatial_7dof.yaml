@@ -12,3 +12,6 @@ task:
   duration: 6.0
   start: [0.0, -0.3, 0.0, -2.0, 0.0, 1.8, 0.8]
   goal: [0.4, -0.1, 0.3, -1.7, 0.2, 1.7, 0.6]
+objective:
+  base_motion: {base_yaw: 1.0, base_pitch: 1.0, base_roll: 1.0}   # attitude rates squared
+  effort: 1.0e-2   # lighter weights let the 0.7 kg wrist spin as a reaction wheel, off the grid

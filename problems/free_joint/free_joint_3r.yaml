@@ -11,5 +11,9 @@ model:
   gravity: [0.0, -9.81, 0.0]
 task:
   duration: 3.0
-  start: [-1.5707963267948966, 0.0]
-  goal: [-1.2, 0.3]
+  start: [-1.5707963267948966, 0.0]   # hanging straight down, at rest
+  goal: [-1.2, 0.0]
+  passive_goal: {p: [-0.3707963267948966]}   # links 2-3 hanging straight down again, at rest
+objective:
+  effort: 1.0
+transcription: {method: hermite-simpson, intervals: 80}
