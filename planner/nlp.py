@@ -144,7 +144,8 @@ class CollocationNLP:
             mean_acc = 0.5 * (acc[m:, :-1] + acc[m:, 1:])
             if midpoints == "separated":
                 Mz = b["M"]
-                links = [Mz[:nv, :] - pos_c, Mz[nv:2 * nv, :] - vel_c, Mz[2 * nv + m:, :] - mean_acc]
+                links = [Mz[:nv, :] - pos_c, Mz[nv:2 * nv, :] - vel_c,
+                         Mz[2 * nv + m:, :] - mean_acc]
             else:
                 Mz = ca.vertcat(pos_c, vel_c, *([b["M"]] if m else []), mean_acc)
             A_mid = Mz[2 * nv:, :]

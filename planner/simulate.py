@@ -6,9 +6,9 @@ and integrates the passive rows of (1),
     H_p p'' = F_p - c_p - H_pq q''          (numeric Pinocchio: crba, rnea)
 
 with an adaptive Runge-Kutta method (Dormand-Prince 5(4), ``planner.integrate.dopri5``, tight
-tolerances, restarted at every knot where the interpolant's acceleration may kink), then holds the arm still and keeps integrating
-to see what vibration is left. ``torque_replay`` is the open-loop alternative: ``pin.aba`` driven
-by the planned torques.
+tolerances, restarted at every knot where the interpolant's acceleration may kink), then holds
+the arm still and keeps integrating to see what vibration is left. ``torque_replay`` is the
+open-loop alternative: ``pin.aba`` driven by the planned torques.
 """
 
 from __future__ import annotations

@@ -236,8 +236,8 @@ def test_compensation_cancels_end_point_error_when_range_condition_holds():
     assert not comp.holds and comp.residual > 1e-2
     assert np.log2(err1 / err2) == pytest.approx(1.0, abs=0.2)  # a first-order error remains
 
-    arm = reference_system("flexible_arm_2link")  # 4 elastic joints, compensated by 2 joints
-    p, q = np.zeros(4), np.array([0.4, 0.9])
+    arm = reference_system("flexible_arm_2link")  # 2 elastic joints, compensated by 2 joints
+    p, q = np.zeros(arm.m), np.array([0.4, 0.9])
     comp, err1, raw1 = _compensation_errors(arm, p, q, arm.component_rows, 1e-3)
     assert comp.holds and err1 < 1e-2 * raw1
 

@@ -16,7 +16,7 @@ def test_coordinate_order_is_the_contract():
         "base_x", "base_y", "base_z", "base_yaw", "base_pitch", "base_roll"]
     assert reference_system("flexible_2r").passive == ["base_yaw"]
     arm = reference_system("flexible_arm_2link")
-    assert arm.passive == ["link1_flex1", "link1_flex2", "link2_flex1", "link2_flex2"]
+    assert arm.passive == ["link1_flex", "link2_flex"]
     assert arm.active == ["joint1", "joint2"]
     assert reference_system("free_joint_3r").passive == ["joint2"]
     # explicit dofs are put in coordinate order whatever order the case lists them in
@@ -73,12 +73,12 @@ def test_continuous_joint_is_one_unbounded_angle():
 
 def test_passive_stiffness_and_damping_blocks():
     s = reference_system("long_reach_6r")
-    np.testing.assert_array_equal(np.diag(s.stiffness), [2e5, 2e5, 2e5, 4e4, 4e4, 4e4])
+    np.testing.assert_array_equal(np.diag(s.stiffness), [6e3, 6e3, 8e3, 600, 600, 400])
     arm = reference_system("flexible_arm_2link")
-    np.testing.assert_array_equal(np.diag(arm.stiffness), [150, 150, 75, 75])
-    np.testing.assert_array_equal(np.diag(arm.damping), [0.05, 0.05, 0.02, 0.02])
-    p, pd = np.array([0.01, 0.0, -0.02, 0.0]), np.array([0.0, 1.0, 0.0, 0.0])
-    np.testing.assert_allclose(arm.passive_forces(p, pd), [-1.5, -0.05, 1.5, 0.0])
+    np.testing.assert_array_equal(np.diag(arm.stiffness), [40.0, 15.0])
+    np.testing.assert_array_equal(np.diag(arm.damping), [0.1, 0.02])
+    p, pd = np.array([0.01, -0.02]), np.array([1.0, 0.0])
+    np.testing.assert_allclose(arm.passive_forces(p, pd), [-0.4 - 0.1, 0.3])
     np.testing.assert_allclose(np.array(arm.equations.passive_force(p, pd)).ravel(),
                                arm.passive_forces(p, pd))
 
