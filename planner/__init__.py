@@ -4,9 +4,8 @@ After K. Yoshida, *A General Formulation for Under-Actuated Manipulators*: every
 partitioned equation of motion (1) over active coordinates q and passive coordinates p.
 
     import planner
-    case = planner.load_case("problems/free_floating/planar_3r_reachable.yaml")
-    system = planner.build_system(case)
-    report = planner.Analysis(system, planner.State(p=..., q=..., pd=..., qd=...))
+    plan = planner.solve(planner.load_case("problems/flexible_base/flexible_2r.yaml"))
+    plan.status, plan.metrics["residual_vibration_energy"], plan.sample("q", grid)
 """
 
 from importlib.metadata import PackageNotFoundError, version
@@ -19,6 +18,7 @@ except PackageNotFoundError:  # pragma: no cover - running from a source tree
 from planner.analysis import Analysis, State
 from planner.case import Case, ModelSpec, load_case
 from planner.errors import InputError, PlannerError
+from planner.solver import Plan, simulate, solve
 from planner.system import PartitionedSystem, build_system
 
 __all__ = [
@@ -27,9 +27,12 @@ __all__ = [
     "InputError",
     "ModelSpec",
     "PartitionedSystem",
+    "Plan",
     "PlannerError",
     "State",
     "__version__",
     "build_system",
     "load_case",
+    "simulate",
+    "solve",
 ]

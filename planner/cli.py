@@ -99,6 +99,156 @@ def _cmd_analyze(args) -> int:
     return EXIT_OK
 
 
+def apply_overrides(data: dict, assignments: list[str], file: str) -> dict:
+    """``--set key.path=value`` (value parsed as YAML) applied to a case's data."""
+    import yaml
+
+    from planner.case import parse_yaml
+
+    for assignment in assignments or []:
+        key, sep, text = assignment.partition("=")
+        if not sep or not key.strip():
+            raise InputError(f"'{assignment}' is not key.path=value", field="--set")
+        try:
+            value = parse_yaml(text)
+        except yaml.YAMLError:
+            value = text
+        node = data
+        parts = key.strip().split(".")
+        for part in parts[:-1]:
+            child = node.get(part)
+            if child is None or not isinstance(child, dict):
+                child = {} if child is None else child
+                if not isinstance(child, dict):
+                    raise InputError(f"'{part}' is not a section", file=file,
+                                     field=f"--set {key}")
+                node[part] = child
+            node = child
+        node[parts[-1]] = value
+    return data
+
+
+def _load_case_with_overrides(path: str, assignments: list[str]):
+    from pathlib import Path
+
+    from planner.case import case_from_dict, load_case, parse_yaml
+
+    if not assignments:
+        return load_case(path)
+    case = load_case(path)  # the file itself must be valid YAML and a valid case
+    data = parse_yaml(Path(path).read_text())
+    return case_from_dict(apply_overrides(data, assignments, path), source=case.source)
+
+
+def _summary(plan, paths) -> str:
+    m = plan.metrics
+    lines = [
+        f"{plan.system.name}: {plan.status} (IPOPT: {plan.ipopt_status}, "
+        f"{plan.iterations} iterations) with {plan.transcription.name}, "
+        f"{plan.transcription.intervals} intervals, T = {plan.duration:g} s",
+        f"  time: build {plan.build_time_s:.2f} s, solve {plan.solve_time_s:.2f} s, "
+        f"warm start ({plan.warm_start.get('kind')}) {plan.warm_start.get('time_s', 0):.2f} s, "
+        f"replay {plan.replay_time_s:.2f} s",
+        "  objective: " + ", ".join(f"{k} = {v:.6g}" for k, v in plan.objective.items()),
+        f"  replay: deviation {m.get('replay_deviation', float('nan')):.2e} "
+        f"(tolerance {plan.problem.case.solver.replay_tolerance:g}), residual vibration "
+        f"energy {m.get('residual_vibration_energy', 0):.3e} J, peak reaction force "
+        f"{m.get('max_reaction_force', 0):.4g} N, peak torque {m.get('peak_torque', 0):.4g}",
+    ]
+    if m.get("base_attitude_change") is not None:
+        lines.append(f"  base attitude change {m['base_attitude_change']:.3e} rad "
+                     f"(peak {m['peak_base_attitude_change']:.3e})")
+    if len(plan.attempts) > 1:
+        lines.append("  refinement: " + ", ".join(
+            f"N={a['intervals']}: {a['status']} ({a['replay_deviation']:.1e})"
+            for a in plan.attempts))
+    lines.append(f"  wrote {paths['solution'].parent}/")
+    return "\n".join(lines)
+
+
+def _cmd_solve(args) -> int:
+    from pathlib import Path
+
+    from planner.errors import EXIT_UNVERIFIED
+    from planner.plots import plot_plan
+    from planner.results import write_solution
+    from planner.solver import solve
+
+    case = _load_case_with_overrides(args.case, args.set)
+    if args.dt is not None and args.dt <= 0:
+        raise InputError("must be positive", field="--dt")
+    plan = solve(case, refine=args.refine, quiet=args.quiet, extra=args.extra)
+    out = Path(args.out) if args.out else Path("results") / case.name
+    paths = write_solution(plan, out, dt=args.dt)
+    if not args.no_plots:
+        plot_plan(plan, out)
+    print(_summary(plan, paths))
+    return EXIT_OK if plan.verified else EXIT_UNVERIFIED
+
+
+def _cmd_simulate(args) -> int:
+    from pathlib import Path
+
+    from planner.errors import EXIT_UNVERIFIED
+    from planner.jsonio import dumps
+    from planner.results import read_solution
+    from planner.solver import plan_from_solution, verify
+
+    if args.extra < 0:
+        raise InputError("must be >= 0", field="--extra")
+    path = Path(args.solution)
+    plan = plan_from_solution(read_solution(path), path)
+    planned_status = plan.status
+    verify(plan, extra=args.extra)
+    replay = plan.replay
+    report = {"solution": str(path), "planned_status": planned_status,
+              "replay_status": "consistent" if replay.deviation <=
+              plan.problem.case.solver.replay_tolerance else "contradicts the plan",
+              "metrics": plan.metrics, "extra_s": args.extra,
+              "residual_vibration": {"energy_at_stop": replay.residual_energy,
+                                     "amplitude_after_stop": replay.residual_amplitude,
+                                     "p_equilibrium": replay.p_equilibrium,
+                                     "hold": replay.hold}}
+    system = plan.system
+    lines = [f"{system.name}: replay of {path} ({planned_status}), extra {args.extra:g} s",
+             f"  passive deviation from the plan: {replay.deviation:.3e} "
+             f"({report['replay_status']})",
+             f"  residual vibration: energy {replay.residual_energy:.3e} J at the stop"]
+    if replay.residual_amplitude is not None and replay.residual_amplitude.size:
+        lines.append("  amplitude while held still: " + ", ".join(
+            f"{n} {a:.3e}" for n, a in zip(system.passive, replay.residual_amplitude,
+                                          strict=True)))
+    if args.torque_driven:
+        from planner.simulate import torque_replay
+
+        tr = plan.trajectory
+        t_eval = tr.t
+        times = plan.transcription.point_times(plan.duration)
+        order = np.argsort(times)
+        result = torque_replay(system, times[order], plan.tau[order],
+                               system.full_configuration(tr.pos[0, :system.m],
+                                                         tr.pos[0, system.m:]),
+                               system.full_configuration(tr.vel[0, :system.m],
+                                                         tr.vel[0, system.m:]), t_eval)
+        dq = float(np.abs(result["q"] - plan.knots("q")).max())
+        dp = float(np.abs(result["p"] - plan.knots("p")).max()) if system.m else 0.0
+        report["torque_driven"] = {"active_deviation": dq, "passive_deviation": dp, **result}
+        lines.append(f"  torque-driven replay (open loop, pin.aba): active deviation {dq:.3e}, "
+                     f"passive deviation {dp:.3e}")
+    out = Path(args.out) if args.out else path.parent
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "simulation.json").write_text(dumps(report) + "\n")
+    if not args.no_plots:
+        from planner.plots import plot_passive_energy, plot_replay
+
+        plot_replay(plan, out / "replay.png")
+        if system.m:
+            plot_passive_energy(plan, out / "passive_energy.png")
+    lines.append(f"  wrote {out / 'simulation.json'}")
+    print("\n".join(lines))
+    return EXIT_OK if report["replay_status"] == "consistent" else EXIT_UNVERIFIED
+
+
 def _cmd_bench(args) -> int:
     if args.what == "dynamics":
         from planner.bench.dynamics import run
@@ -134,6 +284,41 @@ def build_parser() -> argparse.ArgumentParser:
         analyze.add_argument(opt, metavar="V1,V2,...", help=what)
     analyze.add_argument("--json", action="store_true", help="print one JSON object")
     analyze.set_defaults(run=_cmd_analyze)
+
+    solve = sub.add_parser(
+        "solve", help="plan a rest-to-rest motion, verify it by an independent replay",
+        description="Plan the case's motion by direct collocation (IPOPT), replay it with an "
+                    "independent integrator, write solution.json, trajectory.csv and plots. "
+                    "Exit 0 for a verified optimal/acceptable plan, 3 otherwise (files still "
+                    "written), 2 for bad input.")
+    solve.add_argument("case", metavar="CASE.yaml")
+    solve.add_argument("--out", help="output directory (default results/<name>/)")
+    solve.add_argument("--set", action="append", metavar="KEY.PATH=VALUE",
+                       help="override a case value, e.g. --set transcription.intervals=100")
+    solve.add_argument("--refine", action="store_true",
+                       help="while the replay contradicts the plan, double the intervals "
+                            "(up to three times)")
+    solve.add_argument("--quiet", action="store_true", help="no IPOPT progress output")
+    solve.add_argument("--dt", type=float, help="resample trajectory.csv with this step [s]")
+    solve.add_argument("--extra", type=float, default=3.0,
+                       help="seconds the replay holds the arm still after the stop (3)")
+    solve.add_argument("--no-plots", action="store_true", help="skip the PNG figures")
+    solve.set_defaults(run=_cmd_solve)
+
+    simulate = sub.add_parser(
+        "simulate", help="replay a solution with the independent integrator",
+        description="Replay a plan: numeric Pinocchio, the planned active motion prescribed "
+                    "through the transcription's interpolant, the passive rows integrated by "
+                    "an adaptive Runge-Kutta method; then hold the arm still for --extra "
+                    "seconds. Exit 3 when the replay contradicts the plan.")
+    simulate.add_argument("solution", metavar="SOLUTION.json")
+    simulate.add_argument("--extra", type=float, default=3.0,
+                          help="seconds the arm is held still after the stop (3)")
+    simulate.add_argument("--torque-driven", action="store_true",
+                          help="also replay open loop: pin.aba driven by the planned torques")
+    simulate.add_argument("--out", help="output directory (default: the solution's)")
+    simulate.add_argument("--no-plots", action="store_true", help="skip the PNG figures")
+    simulate.set_defaults(run=_cmd_simulate)
 
     bench = sub.add_parser("bench", help="benchmarks; results go to results/")
     bench.add_argument("what", choices=["dynamics"])

@@ -181,9 +181,35 @@ def replay(system, transcription, traj_active, p0, pd0, *, plan_p=None, plan_mid
     return result
 
 
+def replay_motion(system, motion, duration: float, p0, pd0, *, extra: float = 3.0,
+                  samples: int = 400, hold_dt: float = 0.01) -> Replay:
+    """Replay any smooth active motion ``motion(t) -> (q, qd, qdd)`` (rows = times), e.g. a
+    reactionless path or the naive quintic baseline: same integrator, same metrics."""
+    dyn = NumericDynamics(system)
+    m = system.m
+    grid = np.linspace(0.0, duration, samples + 1)
+
+    def rhs(t, y):
+        q, qd, qdd = (a[0] for a in motion(np.array([t])))
+        return np.concatenate([y[m:], dyn.passive_acceleration(y[:m], y[m:], q, qd, qdd)])
+
+    y0 = np.concatenate([p0, pd0])
+    ys = dopri5(rhs, 0.0, y0, duration, rtol=RTOL, atol=ATOL)(grid) if m else \
+        np.zeros((len(grid), 0))
+    q, qd, qdd = motion(grid)
+    fine = _samples(dyn, grid, q, qd, qdd, ys)
+    result = Replay(t=grid, p=ys[:, :m], pd=ys[:, m:], deviation=0.0, fine=fine)
+    _hold(dyn, result, q[-1], extra, hold_dt)
+    return result
+
+
 def _fine_samples(dyn, transcription, traj_active, t, y) -> dict:
-    m = dyn.system.m
     q, qd, qdd = transcription.interpolate(traj_active, t)
+    return _samples(dyn, t, q, qd, qdd, y)
+
+
+def _samples(dyn, t, q, qd, qdd, y) -> dict:
+    m = dyn.system.m
     p, pd = y[:, :m], y[:, m:]
     pdd = np.array([dyn.passive_acceleration(p[i], pd[i], q[i], qd[i], qdd[i])
                     for i in range(len(t))]) if m else np.zeros((len(t), 0))

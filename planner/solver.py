@@ -38,31 +38,44 @@ IPOPT_STATUS = {
 
 def goal_configuration(problem: PlanningProblem) -> np.ndarray:
     """The active goal: task.goal, or for an operational goal a numeric IK solution
-    (damped least squares on the selected components, passive coordinates at the start)."""
+    (Levenberg-Marquardt on the selected components from the start, passive coordinates at
+    their start, steps capped and kept within the joint limits)."""
     if problem.q_goal is not None:
         return problem.q_goal
     import pinocchio as pin
 
     system, goal = problem.system, problem.task_goal
     model, data = system.model, system.model.createData()
-    q = problem.q_start.copy()
-    for _ in range(200):
+    rows = list(goal.position_rows) + [3 + r for r in goal.rotation_rows]
+
+    def error(q):
         x = system.full_configuration(problem.p_start, q)
         pin.framesForwardKinematics(model, data, x)
         oMf = data.oMf[system.frame_id]
-        error = []
+        parts = []
         if goal.position is not None:
-            error.append((oMf.translation - goal.position)[goal.position_rows])
+            parts.append((oMf.translation - goal.position)[goal.position_rows])
         if goal.rotation is not None:
-            error.append((pin.log3(oMf.rotation @ goal.rotation.T))[goal.rotation_rows])
-        e = np.concatenate(error)
+            parts.append(pin.log3(oMf.rotation @ goal.rotation.T)[goal.rotation_rows])
+        return np.concatenate(parts), x
+
+    q, damping = problem.q_start.copy(), 1e-3
+    e, x = error(q)
+    for _ in range(500):
         if np.abs(e).max() < 1e-10:
             break
         J = pin.computeFrameJacobian(model, data, x, system.frame_id, pin.LOCAL_WORLD_ALIGNED)
-        rows = list(goal.position_rows) + [3 + r for r in goal.rotation_rows]
         Jq = J[rows][:, system.active_index]
-        step = Jq.T @ np.linalg.solve(Jq @ Jq.T + 1e-6 * np.eye(len(rows)), -e)
-        q = np.clip(q + step, problem.position_lower, problem.position_upper)
+        step = Jq.T @ np.linalg.solve(Jq @ Jq.T + damping * np.eye(len(rows)), -e)
+        step *= min(1.0, 0.2 / max(np.abs(step).max(), 1e-300))
+        q_new = np.clip(q + step, problem.position_lower, problem.position_upper)
+        e_new, x_new = error(q_new)
+        if np.linalg.norm(e_new) < np.linalg.norm(e):
+            q, e, x, damping = q_new, e_new, x_new, max(damping / 3, 1e-9)
+        else:
+            damping *= 5
+            if damping > 1e6:
+                break
     return q
 
 
@@ -146,6 +159,7 @@ class Plan:
     replay: Replay | None = None
     metrics: dict = field(default_factory=dict)
     attempts: list[dict] = field(default_factory=list)
+    replay_time_s: float = 0.0
 
     @property
     def system(self):
@@ -228,10 +242,12 @@ def verify(plan: Plan, extra: float = 3.0) -> Plan:
     problem = plan.problem
     m = problem.system.m
     mids = plan.midpoints()
+    start = time.perf_counter()
     result = replay(problem.system, plan.transcription, plan.active_trajectory(),
                     problem.p_start, problem.pd_start, plan_p=plan.knots("p"),
                     plan_mid_p=None if mids is None else mids["p"], extra=extra)
     plan.replay = result
+    plan.replay_time_s = time.perf_counter() - start
     q_T = plan.knots("q")[-1]
     plan.metrics = result.metrics(problem.system, _goal_error(problem, q_T, result.p[-1]
                                                               if m else np.zeros(0)))
@@ -239,6 +255,11 @@ def verify(plan: Plan, extra: float = 3.0) -> Plan:
     if plan.status in VERIFIED and result.deviation > tolerance:
         plan.status = "unverified"
     return plan
+
+
+def simulate(plan: Plan, extra: float = 3.0) -> Replay:
+    """Replay a plan with the independent integrator (and update its metrics and status)."""
+    return verify(plan, extra=extra).replay
 
 
 def solve_problem(problem: PlanningProblem, *, refine: bool = False, quiet: bool = False,
@@ -309,3 +330,50 @@ def solve(case: Case | str, *, refine: bool = False, quiet: bool = False,
         raise InputError("the attitude-only null space needs a free base with rotation dofs",
                          file=case.label, field="warm_start.null_space")
     return solve_problem(problem, refine=refine, quiet=quiet, extra=extra)
+
+
+def plan_from_solution(data: dict, path) -> Plan:
+    """A ``Plan`` rebuilt from a solution.json (as read by ``planner.results.read_solution``):
+    the case is re-validated and its system rebuilt from the URDF next to the solution."""
+    from pathlib import Path
+
+    from planner.case import case_from_dict
+
+    path = Path(path)
+    case_data = dict(data["case"])
+    case_data.pop("source", None)
+    case_data["model"] = {k: v for k, v in case_data["model"].items() if k != "urdf_sha256"}
+    case = case_from_dict(case_data, source=path)
+    system = build_system(case)
+    expected = data["case"]["model"].get("urdf_sha256")
+    if expected and expected != system.urdf_sha256:
+        raise InputError("the URDF has changed since this plan was made (sha256 differs)",
+                         file=str(path), field="case.model.urdf")
+    problem = build_problem(case, system)
+    spec = data["transcription"]
+    transcription = make_transcription(spec["method"], int(spec["intervals"]))
+    m = system.m
+
+    def rows(key, width):
+        return np.asarray(data[key], dtype=float).reshape(-1, width)
+
+    pos = np.hstack([rows("p", m), rows("q", system.n)])
+    vel = np.hstack([rows("pd", m), rows("qd", system.n)])
+    acc = np.hstack([rows("pdd", m), rows("qdd", system.n)])
+    tau = rows("tau", system.n)
+    mid_acc = None
+    mids = data.get("midpoints")
+    if transcription.has_midpoints:
+        mid_acc = np.hstack([np.asarray(mids["pdd"], float).reshape(-1, m),
+                             np.asarray(mids["qdd"], float).reshape(-1, system.n)])
+        tau = np.vstack([tau, np.asarray(mids["tau"], float).reshape(-1, system.n)])
+    trajectory = Trajectory(t=np.asarray(data["t"], float), pos=pos, vel=vel, acc=acc,
+                            mid_acc=mid_acc)
+    p_eq = data.get("p_equilibrium")
+    return Plan(problem=problem, transcription=transcription, status=data["status"],
+                ipopt_status=data.get("ipopt_status", ""), iterations=data["iterations"],
+                build_time_s=data["build_time_s"], solve_time_s=data["solve_time_s"],
+                trajectory=trajectory, tau=tau, objective=data.get("objective", {}),
+                warm_start=data.get("warm_start", {}), solver_stats=data.get("solver", {}),
+                p_equilibrium=None if p_eq is None else np.asarray(p_eq, float),
+                metrics=data.get("metrics", {}), attempts=data.get("attempts", []))

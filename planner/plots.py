@@ -1,0 +1,142 @@
+"""PNG figures of a plan and its replay (matplotlib, headless)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+
+def _pyplot():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def _positive(values: np.ndarray) -> np.ndarray:
+    """Values for a log axis: exact zeros (e.g. at t = 0) are left out."""
+    values = np.asarray(values, dtype=float)
+    return np.where(values > 0, values, np.nan)
+
+
+def _finish(fig, path: Path) -> Path:
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    _pyplot().close(fig)
+    return path
+
+
+def plot_plan(plan, out_dir: str | Path) -> list[Path]:
+    """coordinates.png, torques.png, reaction.png, passive_energy.png, replay.png."""
+    plt = _pyplot()
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    system, replay = plan.system, plan.replay
+    t = np.linspace(0.0, plan.duration, 400)
+    paths = []
+
+    rows = 2 if system.m else 1
+    fig, axes = plt.subplots(rows, 1, figsize=(8, 3.2 * rows), sharex=True, squeeze=False)
+    ax = axes[0, 0]
+    q = plan.sample("q", t)
+    for j, name in enumerate(system.active):
+        ax.plot(t, q[:, j], label=name)
+    ax.set_ylabel("active q")
+    ax.legend(fontsize=7, ncol=3)
+    ax.set_title(f"{system.name}: planned motion ({plan.status})")
+    if system.m:
+        ax = axes[1, 0]
+        p = plan.sample("p", t)
+        for j, name in enumerate(system.passive):
+            ax.plot(t, p[:, j], label=name)
+        ax.set_ylabel("passive p (plan)")
+        ax.legend(fontsize=7, ncol=3)
+    axes[-1, 0].set_xlabel("t [s]")
+    paths.append(_finish(fig, out / "coordinates.png"))
+
+    fig, ax = plt.subplots(figsize=(8, 3.2))
+    tau = plan.sample("tau", t)
+    for j, name in enumerate(system.active):
+        ax.plot(t, tau[:, j], label=name)
+    limit = plan.problem.torque_limit
+    for value in np.unique(limit[np.isfinite(limit)]):
+        ax.axhline(value, color="0.6", ls=":", lw=0.8)
+        ax.axhline(-value, color="0.6", ls=":", lw=0.8)
+    ax.set_xlabel("t [s]")
+    ax.set_ylabel("joint torque")
+    ax.legend(fontsize=7, ncol=3)
+    paths.append(_finish(fig, out / "torques.png"))
+
+    if replay is not None:
+        fine = replay.fine
+        fig, axes = plt.subplots(2, 1, figsize=(8, 5), sharex=True)
+        for j, label in enumerate(("fx", "fy", "fz")):
+            axes[0].plot(fine["t"], fine["wrench"][:, j], label=label)
+        for j, label in enumerate(("mx", "my", "mz")):
+            axes[1].plot(fine["t"], fine["wrench"][:, 3 + j], label=label)
+        axes[0].set_ylabel("force on base [N]")
+        axes[1].set_ylabel("moment on base [N m]")
+        axes[1].set_xlabel("t [s]")
+        axes[0].set_title(f"reaction on the base ({system.root_link} frame), replayed")
+        for a in axes:
+            a.legend(fontsize=7, ncol=3)
+        paths.append(_finish(fig, out / "reaction.png"))
+
+    if replay is not None and system.m:
+        paths.append(plot_passive_energy(plan, out / "passive_energy.png"))
+        paths.append(plot_replay(plan, out / "replay.png"))
+    return paths
+
+
+def passive_energy_trace(plan) -> tuple[np.ndarray, np.ndarray]:
+    """Passive energy about the final equilibrium (arm at q(t)), replayed, motion then hold."""
+    from planner.simulate import NumericDynamics
+
+    replay, dyn = plan.replay, NumericDynamics(plan.system)
+    fine, p_eq = replay.fine, replay.p_equilibrium
+    during = [dyn.passive_energy(fine["p"][i], fine["pd"][i], fine["q"][i], p_eq)
+              for i in range(len(fine["t"]))]
+    t = np.concatenate([fine["t"], replay.hold.get("t", [])])
+    energy = np.concatenate([during, replay.hold.get("energy", [])])
+    return t, energy
+
+
+def plot_passive_energy(plan, path: Path) -> Path:
+    plt = _pyplot()
+    t, energy = passive_energy_trace(plan)
+    fig, ax = plt.subplots(figsize=(8, 3.2))
+    ax.plot(t, _positive(energy), label="replay")
+    ax.axvline(plan.duration, color="0.5", ls="--", lw=0.8, label="stop")
+    ax.set_yscale("log")
+    ax.set_xlabel("t [s]")
+    ax.set_ylabel("passive energy [J]")
+    ax.set_title("passive energy about the final equilibrium (arm held still after the stop)")
+    ax.legend(fontsize=7)
+    return _finish(fig, path)
+
+
+def plot_replay(plan, path: Path) -> Path:
+    plt = _pyplot()
+    system, replay = plan.system, plan.replay
+    fig, axes = plt.subplots(2, 1, figsize=(8, 5), sharex=True)
+    plan_p = plan.knots("p")
+    for j, name in enumerate(system.passive):
+        line, = axes[0].plot(replay.fine["t"], replay.fine["p"][:, j], label=f"{name} replay")
+        axes[0].plot(plan.trajectory.t, plan_p[:, j], "o", ms=2.5, color=line.get_color())
+        axes[1].semilogy(plan.trajectory.t, _positive(np.abs(replay.p[:, j] - plan_p[:, j])),
+                         color=line.get_color(), label=name)
+    if replay.hold:
+        for j in range(system.m):
+            axes[0].plot(replay.hold["t"], replay.hold["p"][:, j], color="0.6", lw=0.8)
+    tolerance = plan.problem.case.solver.replay_tolerance
+    axes[1].axhline(tolerance, color="r", ls=":", lw=0.8, label="replay tolerance")
+    axes[0].set_ylabel("passive p (dots: plan)")
+    axes[1].set_ylabel("|replay - plan|")
+    axes[1].set_xlabel("t [s]")
+    axes[0].set_title(f"independent replay: max deviation {replay.deviation:.2e}")
+    axes[0].legend(fontsize=7, ncol=3)
+    axes[1].legend(fontsize=7, ncol=3)
+    return _finish(fig, path)
