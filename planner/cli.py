@@ -255,6 +255,11 @@ def _cmd_bench(args) -> int:
 
         run(out_dir=args.out, states=args.states, compile=not args.no_compile)
         return EXIT_OK
+    if args.what == "solve":
+        from planner.bench.solve import run
+
+        run(out_dir=args.out, quick=args.quick)
+        return EXIT_OK
     raise InputError(f"unknown benchmark '{args.what}'", field="bench")
 
 
@@ -321,7 +326,9 @@ def build_parser() -> argparse.ArgumentParser:
     simulate.set_defaults(run=_cmd_simulate)
 
     bench = sub.add_parser("bench", help="benchmarks; results go to results/")
-    bench.add_argument("what", choices=["dynamics"])
+    bench.add_argument("what", choices=["dynamics", "solve"])
+    bench.add_argument("--quick", action="store_true",
+                       help="solve: a few cases, one repeat, a short grid sweep")
     bench.add_argument("--out", default="results", help="directory of the report (results/)")
     bench.add_argument("--states", type=int, default=1000, help="batch size (1000)")
     bench.add_argument("--no-compile", action="store_true",

@@ -1,7 +1,9 @@
 """Compile CasADi functions to C with the system compiler, cached on disk by content.
 
 ``compiled(function)`` returns an equivalent ``casadi.Function`` backed by a shared library built
-with ``cc -O1``; the library is cached under ``$PLANNER_CACHE`` (default ``~/.cache/planner``)
+with ``cc -O1 -fno-tree-dominator-opts`` (gcc's dominator optimizations are superlinear on
+CasADi's long straight-line code: 48 s instead of 6 s for the spatial model's per-point Hessian,
+for the same speed); the library is cached under ``$PLANNER_CACHE`` (default ``~/.cache/planner``)
 keyed by the SHA-256 of the function's serialization, so the compile is paid once per distinct
 function. Where no C compiler is available, ``compiler_available()`` says so and callers keep
 the interpreted function.
@@ -34,30 +36,47 @@ def compiler_available() -> bool:
     return compiler() is not None
 
 
-def library_path(function: ca.Function, flags: tuple[str, ...] = ("-O1",)) -> Path:
+FLAGS = ("-O1", "-fno-tree-dominator-opts")
+
+
+def library_path(function: ca.Function, flags: tuple[str, ...] = FLAGS) -> Path:
     """Where the compiled library of ``function`` is cached (keyed by its serialization)."""
     digest = hashlib.sha256(function.serialize().encode() + " ".join(flags).encode())
     return cache_dir() / f"{function.name()}_{digest.hexdigest()[:24]}.so"
 
 
-def is_cached(function: ca.Function, flags: tuple[str, ...] = ("-O1",)) -> bool:
+def is_cached(function: ca.Function, flags: tuple[str, ...] = FLAGS) -> bool:
     return library_path(function, flags).exists()
 
 
-def compiled(function: ca.Function, flags: tuple[str, ...] = ("-O1",)) -> ca.Function:
+def compiled(function: ca.Function, flags: tuple[str, ...] = FLAGS) -> ca.Function:
     """The same function, compiled to C (or loaded from the cache)."""
-    library = library_path(function, flags)
-    if not library.exists():
+    return compiled_many([function], flags)[0]
+
+
+def compiled_many(functions: list[ca.Function], flags: tuple[str, ...] = FLAGS
+                  ) -> list[ca.Function]:
+    """Compile several functions at once (one compiler process each, in parallel)."""
+    libraries = [library_path(f, flags) for f in functions]
+    missing = [(f, lib) for f, lib in zip(functions, libraries, strict=True) if not lib.exists()]
+    if missing:
         cc = compiler()
         if cc is None:
             raise RuntimeError("no C compiler found (set CC)")
         with tempfile.TemporaryDirectory(dir=cache_dir()) as tmp:
-            c_name = f"{function.name()}.c"
-            generator = ca.CodeGenerator(c_name, {"with_header": False})
-            generator.add(function)
-            generator.generate(f"{tmp}/")
-            out = Path(tmp) / library.name
-            subprocess.run([cc, *flags, "-shared", "-fPIC", "-o", str(out),
-                            str(Path(tmp) / c_name), "-lm"], check=True, capture_output=True)
-            os.replace(out, library)  # atomic: concurrent builders agree
-    return ca.external(function.name(), str(library))
+            jobs = []
+            for function, library in missing:
+                c_file = Path(tmp) / f"{library.stem}.c"
+                generator = ca.CodeGenerator(c_file.name, {"with_header": False})
+                generator.add(function)
+                generator.generate(f"{tmp}/")
+                out = Path(tmp) / library.name
+                jobs.append((subprocess.Popen([cc, *flags, "-shared", "-fPIC", "-o", str(out),
+                                               str(c_file), "-lm"], stdout=subprocess.DEVNULL,
+                                              stderr=subprocess.PIPE), out, library))
+            for process, out, library in jobs:
+                _, error = process.communicate()
+                if process.returncode != 0:
+                    raise RuntimeError(f"compiling {library.stem} failed: {error.decode()[:500]}")
+                os.replace(out, library)  # atomic: concurrent builders agree
+    return [ca.external(f.name(), str(lib)) for f, lib in zip(functions, libraries, strict=True)]

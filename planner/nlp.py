@@ -291,7 +291,7 @@ class CollocationNLP:
         if self.compile == "auto" and not (large or all(map(codegen.is_cached, functions))):
             return list(functions)
         self.compiled = True
-        return [codegen.compiled(f) for f in functions]
+        return codegen.compiled_many(list(functions))
 
     def _lifted_jacobian(self) -> ca.DM:
         """The constant -I of the point rows ``tau(z_j) - tau_j`` (and wrench) in the lifted

@@ -20,7 +20,7 @@ from planner.errors import InputError
 from planner.integrate import dopri5
 from planner.nlp import CollocationNLP
 from planner.problem import PlanningProblem, build_problem, static_equilibrium
-from planner.reactionless import JointPath, reactionless_path, straight_path
+from planner.reactionless import JointPath, reactionless_path
 from planner.simulate import NumericDynamics, Replay, replay
 from planner.system import build_system
 from planner.transcription import Trajectory, Transcription, make_transcription
@@ -89,13 +89,26 @@ def warm_start(problem: PlanningProblem, transcription: Transcription, spec):
     T = problem.duration
     system = problem.system
     if spec.kind == "linear":
-        path = straight_path(problem.q_start, q_goal, T)
-    else:
-        law = reactionless_path(system, problem.q_start, q_goal, problem.p_start, T,
-                                null_space=spec.null_space, gain=spec.gain, rtol=1e-7)
-        path = law.path
-        info.update({"gain": spec.gain, **law.describe()})
-    return fill_passive(problem, transcription, path, T), info
+        return linear_guess(problem, transcription, q_goal, T), info
+    law = reactionless_path(system, problem.q_start, q_goal, problem.p_start, T,
+                            null_space=spec.null_space, gain=spec.gain, rtol=1e-9)
+    info.update({"gain": spec.gain, **law.describe()})
+    return fill_passive(problem, transcription, law.path, T), info
+
+
+def linear_guess(problem: PlanningProblem, transcription: Transcription, q_goal, T: float):
+    """Straight interpolation: the active coordinates linear in time from start to goal, the
+    passive ones held at their start; rates and accelerations those of the interpolation, the
+    torques and wrench of that (inconsistent) state."""
+    times = transcription.point_times(T)
+    n_points = len(times)
+    s = (times / T)[:, None]
+    q = problem.q_start + s * (q_goal - problem.q_start)
+    qd = np.repeat(((q_goal - problem.q_start) / T)[None], n_points, axis=0)
+    qdd = np.zeros_like(q)
+    p = np.repeat(problem.p_start[None], n_points, axis=0)
+    pd = np.zeros_like(p)
+    return _trajectory(problem, transcription, times, p, q, pd, qd, np.zeros_like(p), qdd)
 
 
 def fill_passive(problem: PlanningProblem, transcription: Transcription, path: JointPath,
@@ -127,6 +140,12 @@ def fill_passive(problem: PlanningProblem, transcription: Transcription, path: J
                         for i in range(len(times))])
     else:
         p = pd = pdd = np.zeros((len(times), 0))
+    return _trajectory(problem, transcription, times, p, q, pd, qd, pdd, qdd)
+
+
+def _trajectory(problem, transcription, times, p, q, pd, qd, pdd, qdd):
+    """Point values (knots, then midpoints) as a Trajectory plus torques and base wrenches."""
+    dyn = NumericDynamics(problem.system)
     N1 = transcription.intervals + 1
     pos, vel, accel = np.hstack([p, q]), np.hstack([pd, qd]), np.hstack([pdd, qdd])
     tau, wrench = zip(*(dyn.torques_and_wrench(p[i], q[i], pd[i], qd[i], pdd[i], qdd[i])
@@ -311,6 +330,8 @@ def make_plan(nlp: CollocationNLP, raw: dict, warm: dict) -> Plan:
     solver_stats = {k: v for k, v in stats.items()
                     if isinstance(v, (int, float, str, bool)) and not k.startswith("_")}
     solver_stats["objective"] = raw["f"]
+    solver_stats["derivatives"] = nlp.derivatives
+    solver_stats["compiled"] = nlp.compiled
     return Plan(problem=nlp.problem, transcription=nlp.transcription, status=status,
                 ipopt_status=ipopt_status, iterations=int(stats.get("iter_count", 0)),
                 build_time_s=nlp.build_time, solve_time_s=raw["solve_time"], trajectory=traj,

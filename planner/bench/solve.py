@@ -1,0 +1,242 @@
+"""``planner bench solve``: solve times, iterations and status over the problem library.
+
+- **first solve**: a fresh Python process with an empty compile cache, from the case file to the
+  verified plan (imports, model, symbolic functions, any compile, warm start, IPOPT, replay);
+  wall time measured outside the process.
+- **repeat solve**: the same built NLP in one process, a fresh warm start each time (never the
+  previous solution): median of ``repeats`` of (warm start + IPOPT); IPOPT alone and the replay
+  are reported too.
+- **warm starts**: iterations of each warm start (reactionless, linear, none) per case.
+- **grid sweep**: the reference planar case over 25 ... 400 intervals: time per iteration.
+
+Writes ``results/BENCHMARKS.md`` and the raw numbers to ``results/bench-solve.json``.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import platform
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+WARM_STARTS = ("reactionless", "linear", "none")
+SWEEP = (25, 50, 100, 200, 400)
+SWEEP_CASE = "problems/free_floating/planar_3r.yaml"
+
+_FIRST_SOLVE = """
+import json, sys, time
+start = time.perf_counter()
+import planner
+plan = planner.solve(sys.argv[1], quiet=True)
+print(json.dumps({"inside_s": time.perf_counter() - start, "status": plan.status,
+                  "iterations": plan.iterations, "build_s": plan.build_time_s,
+                  "ipopt_s": plan.solve_time_s, "replay_s": plan.replay_time_s,
+                  "compiled": bool(plan.solver_stats.get("compiled", False))}))
+"""
+
+
+def first_solve(case: Path) -> dict:
+    """A fresh process, empty compile cache: wall time from process start to verified plan."""
+    with tempfile.TemporaryDirectory() as cache:
+        env = {**os.environ, "PLANNER_CACHE": cache}
+        start = time.perf_counter()
+        out = subprocess.run([sys.executable, "-c", _FIRST_SOLVE, str(case)], env=env,
+                             capture_output=True, text=True, timeout=3600)
+        wall = time.perf_counter() - start
+    if out.returncode != 0:
+        return {"wall_s": wall, "error": out.stderr.strip().splitlines()[-1:]}
+    return {"wall_s": wall, **json.loads(out.stdout.strip().splitlines()[-1])}
+
+
+def repeat_solves(case_path: Path, kinds=WARM_STARTS, repeats: int = 5) -> dict:
+    """Per warm start: median (warm start + IPOPT) over ``repeats`` on one built NLP."""
+    from planner.case import load_case
+    from planner.nlp import CollocationNLP
+    from planner.problem import build_problem
+    from planner.solver import initial_guess, make_plan, verify
+    from planner.system import build_system
+    from planner.transcription import make_transcription
+
+    case = load_case(case_path)
+    system = build_system(case)
+    problem = build_problem(case, system)
+    transcription = make_transcription(case.transcription.method, case.transcription.intervals)
+    nlp = CollocationNLP(problem, transcription, ipopt=case.solver.ipopt, quiet=True,
+                         derivatives=case.solver.derivatives, compile=case.solver.compile)
+    out = {"intervals": transcription.intervals, "method": transcription.name,
+           "build_s": nlp.build_time, "compiled": nlp.compiled, "warm_starts": {}}
+    for kind in kinds:
+        spec = case.warm_start.model_copy(update={"kind": kind})
+        totals, ipopt, raw = [], [], None
+        for _ in range(repeats):
+            start = time.perf_counter()
+            guess = initial_guess(nlp, spec)
+            raw = nlp.solve(guess.pop("w"))
+            totals.append(time.perf_counter() - start)
+            ipopt.append(raw["solve_time"])
+        plan = verify(make_plan(nlp, raw, guess))
+        stats = raw["stats"]
+        out["warm_starts"][kind] = {
+            "repeat_s": statistics.median(totals), "ipopt_s": statistics.median(ipopt),
+            "iterations": plan.iterations, "status": plan.status,
+            "ms_per_iteration": 1e3 * statistics.median(ipopt) / max(plan.iterations, 1),
+            "replay_s": plan.replay_time_s, "objective": plan.objective["total"],
+            "replay_deviation": plan.metrics["replay_deviation"],
+            "t_wall_hess_s": stats.get("t_wall_nlp_hess_l"),
+            "t_wall_jac_s": stats.get("t_wall_nlp_jac_g"),
+            "reactionless_reached": guess.get("reached")}
+    return out
+
+
+def grid_sweep(case_path: Path, intervals=SWEEP) -> list[dict]:
+    from planner.case import load_case
+    from planner.solver import solve
+
+    rows = []
+    for N in intervals:
+        case = load_case(case_path)
+        case.transcription.intervals = N
+        plan = solve(case, quiet=True)
+        rows.append({"intervals": N, "iterations": plan.iterations, "ipopt_s": plan.solve_time_s,
+                     "build_s": plan.build_time_s,
+                     "ms_per_iteration": 1e3 * plan.solve_time_s / max(plan.iterations, 1),
+                     "status": plan.status,
+                     "replay_deviation": plan.metrics["replay_deviation"],
+                     "objective": plan.objective["total"]})
+    return rows
+
+
+def library(root: Path) -> list[Path]:
+    """The plannable cases of problems/ (macro-mini is analysis only)."""
+    from planner.case import load_case
+
+    cases = []
+    for path in sorted((root / "problems").rglob("*.yaml")):
+        case = load_case(path)
+        if case.task is not None and case.task.goal is not None and not case.model.secondary_joints:
+            cases.append(path)
+    return cases
+
+
+def run(out_dir: str | Path = "results", quick: bool = False, root: Path | None = None) -> Path:
+    root = Path(root or Path.cwd())
+    cases = library(root)
+    if quick:
+        cases = [c for c in cases if c.stem in ("planar_3r", "flexible_2r",
+                                                 "planar_3r_reactionless")]
+    repeats = 1 if quick else 5
+    results = {"machine": _machine(), "cases": {}, "sweep": []}
+    for path in cases:
+        rel = path.relative_to(root).as_posix()
+        print(f"{rel}: first solve ...", flush=True)
+        entry = {"first": first_solve(path)}
+        print(f"{rel}: repeat solves ...", flush=True)
+        entry.update(repeat_solves(path, repeats=repeats))
+        results["cases"][rel] = entry
+    print("grid sweep ...", flush=True)
+    results["sweep"] = grid_sweep(root / SWEEP_CASE, SWEEP[:3] if quick else SWEEP)
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "bench-solve.json").write_text(json.dumps(results, indent=1, default=str) + "\n")
+    report = out / "BENCHMARKS.md"
+    report.write_text(markdown(results, quick))
+    print(f"wrote {report}")
+    return report
+
+
+def _machine() -> dict:
+    import casadi
+    import pinocchio
+
+    from planner import __version__
+
+    return {"host": platform.node(), "cpu": platform.processor() or platform.machine(),
+            "cores": os.cpu_count(), "python": platform.python_version(),
+            "planner": __version__, "casadi": casadi.__version__,
+            "pinocchio": pinocchio.__version__, "date": time.strftime("%Y-%m-%d")}
+
+
+def markdown(results: dict, quick: bool) -> str:
+    m = results["machine"]
+    lines = [
+        "# Solve benchmarks",
+        "",
+        f"Generated by `planner bench solve{' --quick' if quick else ''}` on {m['date']}: "
+        f"{m['cpu']}, {m['cores']} cores, Python {m['python']}, casadi {m['casadi']}, "
+        f"pinocchio {m['pinocchio']}, planner {m['planner']}.",
+        "",
+        "**first** = a fresh process with an empty compile cache, from the case file to the "
+        "verified plan, everything included (imports, symbolic functions, compile where the "
+        "case's `solver.compile` asks for it, warm start, IPOPT, replay). **repeat** = the same "
+        "built NLP with a fresh default warm start (median; warm start + IPOPT; the replay is "
+        "listed apart). Iterations and status are IPOPT's and the replay's verdict.",
+        "",
+        "| case | N | first [s] | repeat [s] | IPOPT [s] | iterations | ms/iteration "
+        "| replay [s] | status | replay deviation |",
+        "|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    for name, c in results["cases"].items():
+        default = c["warm_starts"]["reactionless"]
+        first = c["first"]
+        first_cell = f"{first['wall_s']:.2f}" + (" (compile)" if first.get("compiled") else "")
+        if "error" in first:
+            first_cell = f"error: {first['error']}"
+        lines.append(
+            f"| {name} | {c['intervals']} | {first_cell} | {default['repeat_s']:.2f} | "
+            f"{default['ipopt_s']:.2f} | {default['iterations']} | "
+            f"{default['ms_per_iteration']:.1f} | {default['replay_s']:.2f} | "
+            f"{default['status']} | {default['replay_deviation']:.1e} |")
+    lines += ["", "## Warm starts (IPOPT iterations; status)", "",
+              "| case | reactionless goal reached | reactionless | linear | none |",
+              "|---|---|---|---|---|"]
+    for name, c in results["cases"].items():
+        w = c["warm_starts"]
+        cells = [f"{w[k]['iterations']} ({w[k]['status']})" for k in WARM_STARTS]
+        lines.append(f"| {name} | {w['reactionless'].get('reactionless_reached')} | "
+                     + " | ".join(cells) + " |")
+    lines += ["", f"## Grid sweep: {SWEEP_CASE}", "",
+              "| intervals | iterations | IPOPT [s] | ms/iteration | build [s] | status "
+              "| replay deviation | objective |", "|---|---|---|---|---|---|---|---|"]
+    for r in results["sweep"]:
+        lines.append(f"| {r['intervals']} | {r['iterations']} | {r['ipopt_s']:.2f} | "
+                     f"{r['ms_per_iteration']:.1f} | {r['build_s']:.2f} | {r['status']} | "
+                     f"{r['replay_deviation']:.1e} | {r['objective']:.5g} |")
+    lines += ["", _targets(results), ""]
+    return "\n".join(lines)
+
+
+def _targets(results: dict) -> str:
+    cases = results["cases"]
+    out = ["## Targets (issue: planner)", ""]
+    p1 = cases.get("problems/free_floating/planar_3r.yaml")
+    if p1:
+        d = p1["warm_starts"]["reactionless"]
+        out.append(f"- planar free-floating 3R, T = 5 s, {p1['intervals']} intervals: first "
+                   f"solve {p1['first']['wall_s']:.2f} s (target < 1.5 s), repeat "
+                   f"{d['repeat_s']:.2f} s (target < 0.5 s), {d['status']}.")
+    sp = cases.get("problems/free_floating/spatial_7dof.yaml")
+    if sp:
+        d = sp["warm_starts"]["reactionless"]
+        out.append(f"- spatial 7-DOF on a 6-DOF free base, {sp['intervals']} intervals: repeat "
+                   f"{d['repeat_s']:.2f} s, first {sp['first']['wall_s']:.2f} s including the "
+                   f"one-time compile of its per-point derivatives (target < 5 s).")
+    for name, c in cases.items():
+        w = c["warm_starts"]
+        if w["reactionless"].get("reactionless_reached"):
+            ratio = w["linear"]["iterations"] / max(w["reactionless"]["iterations"], 1)
+            out.append(f"- reactionlessly reachable goal {name}: reactionless "
+                       f"{w['reactionless']['iterations']} vs linear "
+                       f"{w['linear']['iterations']} iterations ({ratio:.1f}x; target >= 2x).")
+    sweep = results["sweep"]
+    if len(sweep) >= 2:
+        a, b = sweep[0], sweep[-1]
+        growth = b["ms_per_iteration"] / a["ms_per_iteration"]
+        out.append(f"- time per iteration from {a['intervals']} to {b['intervals']} intervals: "
+                   f"x{growth:.1f} for x{b['intervals'] / a['intervals']:.0f} intervals "
+                   "(target: about linear).")
+    return "\n".join(out)
