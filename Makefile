@@ -5,7 +5,7 @@ PYTHON ?= python3
 VENV   ?= .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed-stamp
-CASE   ?= problems/free_floating/planar_3r.yaml
+CASE   ?= problems/flexible_base/flexible_2r.yaml
 
 .PHONY: install demo test lint bench clean
 
@@ -18,7 +18,8 @@ $(STAMP): pyproject.toml
 install: $(STAMP)
 
 demo: $(STAMP)
-	$(BIN)/planner analyze $(CASE)
+	$(BIN)/planner validate $(CASE)
+	$(BIN)/planner solve $(CASE)
 
 test: $(STAMP)
 	$(BIN)/ruff check planner tests
@@ -29,6 +30,7 @@ lint: $(STAMP)
 
 bench: $(STAMP)
 	$(BIN)/planner bench dynamics
+	$(BIN)/planner bench solve
 
 clean:
 	rm -rf $(VENV) .pytest_cache .ruff_cache *.egg-info
