@@ -166,7 +166,7 @@ def null_space(A: np.ndarray, rtol: float = RANK_RTOL) -> NullSpace:
     _, s, Vt = np.linalg.svd(A)
     r = int(np.sum(s > rtol * s.max())) if s.size and s.max() > 0 else 0
     basis = Vt[r:].T
-    projector = np.eye(n) - pinv(A, rtol) @ A
+    projector = np.eye(n) - Vt[:r].T @ Vt[:r]  # = E - A^+ A, with the same rank
     return NullSpace(projector, basis, n - r)
 
 

@@ -91,7 +91,7 @@ def warm_start(problem: PlanningProblem, transcription: Transcription, spec):
     if spec.kind == "linear":
         return linear_guess(problem, transcription, q_goal, T), info
     law = reactionless_path(system, problem.q_start, q_goal, problem.p_start, T,
-                            null_space=spec.null_space, gain=spec.gain, rtol=1e-9)
+                            null_space=spec.null_space, gain=spec.gain, rtol=1e-7)
     info.update({"gain": spec.gain, **law.describe()})
     return fill_passive(problem, transcription, law.path, T), info
 
