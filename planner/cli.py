@@ -249,6 +249,45 @@ def _cmd_simulate(args) -> int:
     return EXIT_OK if report["replay_status"] == "consistent" else EXIT_UNVERIFIED
 
 
+def _cmd_compare(args) -> int:
+    from pathlib import Path
+
+    from planner.compare import compare, table, write
+
+    case = _load_case_with_overrides(args.case, args.set)
+    comparison = compare(case, quiet=args.quiet, extra=args.extra)
+    out = Path(args.out) if args.out else Path("results") / case.name
+    paths = write(comparison, out, plots=not args.no_plots)
+    if args.animate:
+        from planner.animate import animate_comparison
+
+        paths["animation"] = animate_comparison(comparison, out / "comparison.gif")
+    print(f"{comparison.system.name}: three motions over T = {comparison.plan.duration:g} s, "
+          "each replayed")
+    print(table(comparison))
+    print(f"wrote {paths['json']}, {paths['markdown'].name}"
+          + (", figures" if not args.no_plots else "")
+          + (f", {paths['animation'].name}" if "animation" in paths else ""))
+    return EXIT_OK
+
+
+def _cmd_animate(args) -> int:
+    from pathlib import Path
+
+    from planner.animate import animate_plan
+    from planner.results import read_solution
+    from planner.solver import plan_from_solution
+
+    path = Path(args.solution)
+    plan = plan_from_solution(read_solution(path), path)
+    out = Path(args.out) if args.out else path.parent / "animation.gif"
+    if args.fps <= 0:
+        raise InputError("must be positive", field="--fps")
+    animate_plan(plan, out, fps=args.fps)
+    print(f"wrote {out}")
+    return EXIT_OK
+
+
 def _cmd_bench(args) -> int:
     if args.what == "dynamics":
         from planner.bench.dynamics import run
@@ -324,6 +363,33 @@ def build_parser() -> argparse.ArgumentParser:
     simulate.add_argument("--out", help="output directory (default: the solution's)")
     simulate.add_argument("--no-plots", action="store_true", help="skip the PNG figures")
     simulate.set_defaults(run=_cmd_simulate)
+
+    comp = sub.add_parser(
+        "compare", help="reactionless path vs optimized plan vs quintic baseline",
+        description="Solve the case, then replay three motions for the same task: (a) the "
+                    "analytic reactionless path (30), (b) the optimized plan, (c) a quintic "
+                    "joint-space baseline; check each against the limits; write "
+                    "comparison.json, comparison.md and overlay plots.")
+    comp.add_argument("case", metavar="CASE.yaml")
+    comp.add_argument("--out", help="output directory (default results/<name>/)")
+    comp.add_argument("--set", action="append", metavar="KEY.PATH=VALUE",
+                      help="override a case value")
+    comp.add_argument("--extra", type=float, default=3.0,
+                      help="seconds each replay holds the arm still after the stop (3)")
+    comp.add_argument("--animate", action="store_true",
+                      help="also write comparison.gif: the three motions side by side")
+    comp.add_argument("--quiet", action="store_true", help="no IPOPT progress output")
+    comp.add_argument("--no-plots", action="store_true", help="skip the PNG figures")
+    comp.set_defaults(run=_cmd_compare)
+
+    anim = sub.add_parser("animate", help="a stick-figure GIF of a plan",
+                          description="Animate a solution: links from Pinocchio's frame "
+                                      "placements, the base body as a box, the end-effector "
+                                      "trace, a clock; 2D for planar models, 3D otherwise.")
+    anim.add_argument("solution", metavar="SOLUTION.json")
+    anim.add_argument("--out", metavar="FILE.gif", help="default: animation.gif beside it")
+    anim.add_argument("--fps", type=float, default=20.0, help="frames per second (20)")
+    anim.set_defaults(run=_cmd_animate)
 
     bench = sub.add_parser("bench", help="benchmarks; results go to results/")
     bench.add_argument("what", choices=["dynamics", "solve"])

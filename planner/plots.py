@@ -140,3 +140,78 @@ def plot_replay(plan, path: Path) -> Path:
     axes[0].legend(fontsize=7, ncol=3)
     axes[1].legend(fontsize=7, ncol=3)
     return _finish(fig, path)
+
+
+STYLES = {"reactionless": dict(color="tab:green", ls="--"),
+          "optimized": dict(color="tab:blue", ls="-"),
+          "baseline": dict(color="tab:red", ls=":")}
+
+
+def plot_comparison(comparison, out_dir: str | Path) -> dict[str, Path]:
+    """Overlays of the three motions: joint paths, passive coordinates, residual vibration."""
+    from planner.compare import LABELS
+
+    plt = _pyplot()
+    out = Path(out_dir)
+    system, motions = comparison.system, comparison.motions
+    paths = {}
+
+    n = system.n
+    cols = 3 if n > 4 else (2 if n > 1 else 1)
+    rows = int(np.ceil(n / cols)) + (1 if n == 2 else 0)
+    fig, axes = plt.subplots(rows, cols, figsize=(4.2 * cols, 2.6 * rows), squeeze=False)
+    for j, name in enumerate(system.active):
+        ax = axes.flat[j]
+        for key, motion in motions.items():
+            ax.plot(motion.replay.fine["t"], motion.replay.fine["q"][:, j], label=LABELS[key],
+                    **STYLES[key])
+        ax.set_title(name, fontsize=9)
+        ax.set_xlabel("t [s]", fontsize=8)
+    if n == 2:  # the joint-space path itself
+        ax = axes.flat[2]
+        for key, motion in motions.items():
+            q = motion.replay.fine["q"]
+            ax.plot(q[:, 0], q[:, 1], label=LABELS[key], **STYLES[key])
+        ax.set_xlabel(system.active[0], fontsize=8)
+        ax.set_ylabel(system.active[1], fontsize=8)
+        ax.set_title("joint-space path", fontsize=9)
+    for ax in axes.flat[n + (1 if n == 2 else 0):]:
+        ax.axis("off")
+    axes.flat[0].legend(fontsize=7)
+    fig.suptitle(f"{system.name}: joint motions")
+    paths["joints"] = _finish(fig, out / "comparison_joints.png")
+
+    if system.m:
+        m = system.m
+        cols = 3 if m > 4 else (2 if m > 1 else 1)
+        rows = int(np.ceil(m / cols))
+        fig, axes = plt.subplots(rows, cols, figsize=(4.2 * cols, 2.6 * rows), squeeze=False)
+        for i, name in enumerate(system.passive):
+            ax = axes.flat[i]
+            for key, motion in motions.items():
+                r = motion.replay
+                t = np.concatenate([r.fine["t"], r.hold.get("t", [])])
+                p = np.concatenate([r.fine["p"][:, i], r.hold["p"][:, i]]) if r.hold else \
+                    r.fine["p"][:, i]
+                ax.plot(t, p, label=LABELS[key], **STYLES[key])
+            ax.axvline(comparison.plan.duration, color="0.6", lw=0.8)
+            ax.set_title(name, fontsize=9)
+            ax.set_xlabel("t [s]", fontsize=8)
+        for ax in axes.flat[m:]:
+            ax.axis("off")
+        axes.flat[0].legend(fontsize=7)
+        fig.suptitle(f"{system.name}: passive coordinates, replayed (stop at the grey line)")
+        paths["base"] = _finish(fig, out / "comparison_base.png")
+
+        fig, ax = plt.subplots(figsize=(8, 3.2))
+        for key, motion in motions.items():
+            hold = motion.replay.hold
+            if hold:
+                ax.plot(hold["t"], _positive(hold["energy"]), label=LABELS[key], **STYLES[key])
+        ax.set_yscale("log")
+        ax.set_xlabel("t [s]")
+        ax.set_ylabel("passive energy [J]")
+        ax.set_title("residual vibration after the stop (arm held still)")
+        ax.legend(fontsize=7)
+        paths["vibration"] = _finish(fig, out / "comparison_vibration.png")
+    return paths

@@ -1,0 +1,108 @@
+"""planner compare: the three motions, replayed; the 1-DOF flexible base's reactionless curve."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+from support import PROBLEMS
+
+from planner.case import load_case
+from planner.cli import main
+from planner.compare import MOTIONS, compare, limit_violations, table
+from planner.integrate import dopri5
+from planner.reactionless import null_space_projector
+from planner.simulate import NumericDynamics
+from planner.system import build_system
+
+REACTIONLESS = PROBLEMS / "flexible_base/flexible_2r_reactionless.yaml"
+METRICS = {"replay_deviation", "base_attitude_change", "max_reaction_force",
+           "residual_vibration_energy", "effort", "peak_torque", "goal_error"}
+
+
+@pytest.fixture(scope="module")
+def reactionless_comparison():
+    return compare(load_case(REACTIONLESS))
+
+
+def _moment_integral(motion):
+    fine = motion.replay.fine
+    return np.trapezoid(np.sum(fine["wrench"][:, 3:] ** 2, axis=1), fine["t"])
+
+
+def test_case_goal_lies_on_the_reactionless_curve():
+    case = load_case(REACTIONLESS)
+    system = build_system(case)
+    dyn = NumericDynamics(system)
+    xi = np.array([0.2, -1.0])
+    curve = dopri5(lambda t, q: null_space_projector(system, dyn, np.zeros(1), q, "full") @ xi,
+                   0.0, np.zeros(2), 1.5, rtol=1e-12, atol=1e-14)
+    np.testing.assert_allclose(case.task.goal, curve.y_end, atol=1e-8)
+    assert case.warm_start.kind == "linear"  # IPOPT does not start on the answer
+    assert case.objective.weights()["base_reaction"].moment == 1.0
+
+
+def test_optimized_plan_reproduces_the_reactionless_path(reactionless_comparison):
+    """With base_reaction (the moment about the base), the optimized joint path lies on the
+    one-dimensional reaction null space curve, and both leave the replayed base reaction
+    several orders of magnitude below the quintic baseline's."""
+    c = reactionless_comparison
+    law = c.motions["reactionless"]
+    assert law.info["law"]["reached"]
+    curve = law.replay.fine["q"]
+    plan_q = c.motions["optimized"].replay.fine["q"]
+    distance = np.array([np.linalg.norm(curve - q, axis=1).min() for q in plan_q])
+    length = np.sum(np.linalg.norm(np.diff(curve, axis=0), axis=1))
+    assert distance.max() < 1e-2 * length
+    baseline = _moment_integral(c.motions["baseline"])
+    assert _moment_integral(c.motions["optimized"]) < 1e-4 * baseline
+    assert _moment_integral(c.motions["reactionless"]) < 1e-6 * baseline
+    assert c.motions["optimized"].metrics["max_reaction_moment"] < 1e-2 * \
+        c.motions["baseline"].metrics["max_reaction_moment"]
+
+
+def test_comparison_outputs(tmp_path, capsys):
+    out = tmp_path / "cmp"
+    assert main(["compare", str(PROBLEMS / "flexible_base/flexible_2r.yaml"), "--quiet",
+                 "--out", str(out)]) == 0
+    text = capsys.readouterr().out
+    assert "(a) reactionless path" in text and "(c) quintic baseline" in text
+    data = json.loads((out / "comparison.json").read_text())
+    for name in MOTIONS:
+        assert METRICS <= set(data[name]["metrics"])
+        assert set(data[name]["limit_violations"]) >= {"position", "velocity", "torque"}
+    assert data["reactionless"]["law"]["null_space"] == "full"
+    assert data["optimized"]["status"] == "optimal"
+    # the optimized plan beats the baseline on what it optimizes, as replayed
+    assert data["optimized"]["metrics"]["residual_vibration_energy"] < \
+        0.05 * data["baseline"]["metrics"]["residual_vibration_energy"]
+    md = (out / "comparison.md").read_text()
+    assert md.count("|") > 30 and "limit violations" in md
+    for png in ("comparison_joints", "comparison_base", "comparison_vibration"):
+        assert (out / f"{png}.png").stat().st_size > 1000
+
+
+def test_limit_violations_are_reported_not_hidden(reactionless_comparison):
+    c = reactionless_comparison
+    problem = c.plan.problem
+    fine = dict(c.motions["baseline"].replay.fine)
+    assert not limit_violations(problem, fine)["any"]
+    fine["tau"] = fine["tau"] * 0 + problem.torque_limit * 1.5
+    fine["qd"] = fine["qd"] * 0
+    v = limit_violations(problem, fine)
+    assert v["any"] and v["torque"]["excess"] == pytest.approx(0.5 * problem.torque_limit[0])
+    assert v["torque"]["joint"] == "joint1"
+    assert "torque +" in table(c) or "none" in table(c)
+
+
+def test_free_floating_attitude_comparison():
+    """The paper's m = 3 case on the spatial arm: the attitude-only law reaches the goal and
+    the optimized plan keeps the satellite's attitude as well, both far better than the
+    baseline (replayed)."""
+    c = compare(load_case(PROBLEMS / "free_floating/spatial_7dof_attitude.yaml"))
+    law, plan, base = (c.motions[k].metrics for k in ("reactionless", "optimized", "baseline"))
+    assert c.motions["reactionless"].info["law"]["null_space"] == "attitude"
+    assert law["peak_base_attitude_change"] < 1e-6
+    assert plan["base_attitude_change"] < 1e-6
+    assert plan["peak_base_attitude_change"] < 1e-2 * base["peak_base_attitude_change"]
