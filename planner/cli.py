@@ -388,7 +388,7 @@ def build_parser() -> argparse.ArgumentParser:
                                       "trace, a clock; 2D for planar models, 3D otherwise.")
     anim.add_argument("solution", metavar="SOLUTION.json")
     anim.add_argument("--out", metavar="FILE.gif", help="default: animation.gif beside it")
-    anim.add_argument("--fps", type=float, default=20.0, help="frames per second (20)")
+    anim.add_argument("--fps", type=float, default=15.0, help="frames per second (15)")
     anim.set_defaults(run=_cmd_animate)
 
     bench = sub.add_parser("bench", help="benchmarks; results go to results/")

@@ -21,7 +21,7 @@ import numpy as np
 from planner.jsonio import dumps
 from planner.reactionless import reactionless_path, straight_path
 from planner.simulate import Replay, replay_motion
-from planner.solver import Plan, goal_configuration, solve_problem
+from planner.solver import Plan, solve_problem
 
 MOTIONS = ("reactionless", "optimized", "baseline")
 LABELS = {"reactionless": "(a) reactionless path", "optimized": "(b) optimized plan",
@@ -39,7 +39,12 @@ class Motion:
     info: dict = field(default_factory=dict)
 
     def as_dict(self) -> dict:
-        return {"metrics": self.metrics, "limit_violations": self.violations, **self.info}
+        return {"metrics": self.metrics, "objective": self.objective,
+                "limit_violations": self.violations, **self.info}
+
+    @property
+    def objective(self) -> dict[str, float]:
+        return self.info.get("objective_on_replay", {})
 
 
 @dataclass
@@ -82,6 +87,37 @@ def limit_violations(problem, fine: dict) -> dict:
     return out
 
 
+def objective_on_replay(problem, replay: Replay) -> dict[str, float]:
+    """The case's objective terms evaluated on a replayed motion (same weights as the NLP;
+    integrals by the trapezoidal rule on the replay's fine grid)."""
+    w, fine = problem.weights, replay.fine
+    t = fine["t"]
+    terms = {}
+    if w.reaction_force or w.reaction_moment:
+        wrench = fine["wrench"]
+        terms["base_reaction"] = float(np.trapezoid(
+            w.reaction_force * np.sum(wrench[:, :3] ** 2, axis=1)
+            + w.reaction_moment * np.sum(wrench[:, 3:] ** 2, axis=1), t))
+    if np.any(w.base_motion):
+        terms["base_motion"] = float(np.trapezoid(fine["pd"] ** 2 @ w.base_motion, t))
+    if w.effort:
+        terms["effort"] = float(w.effort * np.trapezoid(np.sum(fine["tau"] ** 2, axis=1), t))
+    if w.smoothness:
+        rate = np.diff(fine["tau"], axis=0) / np.diff(t)[:, None]
+        terms["smoothness"] = float(w.smoothness * np.sum(np.sum(rate**2, axis=1) * np.diff(t)))
+    if w.base_attitude:
+        rows = [problem.system.passive_position(f"base_{d}")
+                for d in problem.system.base_rotation_dofs]
+        terms["base_attitude"] = float(w.base_attitude * np.sum(
+            (fine["p"][-1, rows] - problem.p_start[rows]) ** 2))
+    if w.residual_vibration:
+        terms["residual_vibration"] = float(w.residual_vibration * replay.residual_energy)
+    if w.time:
+        terms["time"] = float(w.time * t[-1])
+    terms["total"] = float(sum(terms.values()))
+    return terms
+
+
 def _path_metrics(problem, replay: Replay, q_goal) -> dict:
     metrics = replay.metrics(problem.system, 0.0)
     metrics["replay_deviation"] = None  # the motion is its own replay: nothing to compare
@@ -120,6 +156,8 @@ def compare(case, *, quiet: bool = True, extra: float = 3.0, plan: Plan | None =
                                limit_violations(problem, replay.fine), info)
     if problem.q_goal is None:
         motions["reactionless"].info["goal_configuration"] = q_goal
+    for motion in motions.values():
+        motion.info["objective_on_replay"] = objective_on_replay(problem, motion.replay)
     return Comparison(plan, {name: motions[name] for name in MOTIONS})
 
 
@@ -148,8 +186,10 @@ def table(comparison: Comparison, markdown: bool = False) -> str:
     """The comparison table (terminal or markdown)."""
     motions = comparison.motions
     header = ["", *[LABELS[m] for m in MOTIONS]]
-    rows = [[label, *[_cell(motions[m].metrics.get(key)) for m in MOTIONS]]
-            for label, key in ROWS]
+    rows = [["objective J, replayed", *[_cell(motions[m].objective.get("total"))
+                                         for m in MOTIONS]]]
+    rows += [[label, *[_cell(motions[m].metrics.get(key)) for m in MOTIONS]]
+             for label, key in ROWS]
     rows.append(["limit violations", *[_violation_text(motions[m].violations) for m in MOTIONS]])
     law = motions["reactionless"].info["law"]
     notes = [f"reactionless law ({law['null_space']} null space): "
@@ -161,7 +201,7 @@ def table(comparison: Comparison, markdown: bool = False) -> str:
     if markdown:
         lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
         lines += ["| " + " | ".join(r) + " |" for r in rows]
-        return "\n".join(lines + ["", *[f"- {n}" for n in notes]])
+        return "\n".join([*lines, "", *[f"- {n}" for n in notes]])
     widths = [max(len(r[i]) for r in [header, *rows]) for i in range(len(header))]
     fmt = "  ".join(f"{{:<{w}}}" if i == 0 else f"{{:>{w}}}" for i, w in enumerate(widths))
     return "\n".join([fmt.format(*header), *[fmt.format(*r) for r in rows], *notes])

@@ -153,6 +153,7 @@ def plot_comparison(comparison, out_dir: str | Path) -> dict[str, Path]:
 
     plt = _pyplot()
     out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
     system, motions = comparison.system, comparison.motions
     paths = {}
 

@@ -70,7 +70,7 @@ def test_comparison_outputs(tmp_path, capsys):
     assert "(a) reactionless path" in text and "(c) quintic baseline" in text
     data = json.loads((out / "comparison.json").read_text())
     for name in MOTIONS:
-        assert METRICS <= set(data[name]["metrics"])
+        assert set(data[name]["metrics"]) >= METRICS
         assert set(data[name]["limit_violations"]) >= {"position", "velocity", "torque"}
     assert data["reactionless"]["law"]["null_space"] == "full"
     assert data["optimized"]["status"] == "optimal"
@@ -106,3 +106,43 @@ def test_free_floating_attitude_comparison():
     assert law["peak_base_attitude_change"] < 1e-6
     assert plan["base_attitude_change"] < 1e-6
     assert plan["peak_base_attitude_change"] < 1e-2 * base["peak_base_attitude_change"]
+
+
+def test_objective_on_replay_matches_the_plan_objective(reactionless_comparison):
+    """The objective evaluated on the replayed optimized motion is the NLP's objective."""
+    c = compare(load_case(PROBLEMS / "free_floating/planar_3r.yaml"))
+    replayed = c.motions["optimized"].objective
+    assert replayed["total"] == pytest.approx(c.plan.objective["total"], rel=1e-3)
+    for term in ("base_motion", "effort"):
+        assert replayed[term] == pytest.approx(c.plan.objective[term], rel=1e-3)
+    # the optimized plan is the best of the three on the case's own objective
+    assert replayed["total"] <= min(c.motions[m].objective["total"]
+                                    for m in ("reactionless", "baseline"))
+
+
+def test_animations(tmp_path, reactionless_comparison):
+    from PIL import Image
+
+    from planner.animate import animate_comparison, animate_plan
+
+    gif = animate_plan(reactionless_comparison.plan, tmp_path / "plan.gif", fps=3)
+    with Image.open(gif) as image:
+        assert image.n_frames == 7 and image.size[0] > 200
+    both = animate_comparison(reactionless_comparison, tmp_path / "cmp.gif", fps=2)
+    with Image.open(both) as image:
+        assert image.n_frames == 5 and image.size[0] > 2.5 * image.size[1]
+
+
+def test_animate_command_and_spatial_model(tmp_path):
+    plan_dir = tmp_path / "plan"
+    assert main(["solve", str(PROBLEMS / "flexible_base/flexible_2r.yaml"), "--quiet",
+                 "--no-plots", "--out", str(plan_dir)]) == 0
+    assert main(["animate", str(plan_dir / "solution.json"), "--fps", "2",
+                 "--out", str(tmp_path / "a.gif")]) == 0
+    assert (tmp_path / "a.gif").stat().st_size > 1000
+    from planner.animate import Skeleton
+
+    skeleton = Skeleton(build_system(load_case(PROBLEMS / "free_floating/spatial_7dof.yaml")))
+    sample = skeleton.at(np.zeros(6), np.array([0.0, -0.3, 0.0, -2.0, 0.0, 1.8, 0.8]))
+    assert not skeleton.is_planar([sample])
+    assert len(sample["segments"]) == 8 and sample["box"].shape == (8, 3)
