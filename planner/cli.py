@@ -16,7 +16,7 @@ from planner import __version__
 from planner.errors import EXIT_BAD_INPUT, EXIT_OK, InputError, PlannerError
 
 # options that take a comma-separated list which may start with a minus sign
-VECTOR_OPTIONS = ("--q", "--p", "--qd", "--pd", "--qdd")
+VECTOR_OPTIONS = ("--q", "--p", "--qd", "--pd", "--qdd", "--xi", "--gain")
 
 
 def _join_vector_options(argv: list[str]) -> list[str]:
@@ -198,6 +198,8 @@ def _cmd_simulate(args) -> int:
         raise InputError("must be >= 0", field="--extra")
     path = Path(args.solution)
     plan = plan_from_solution(read_solution(path), path)
+    if args.controller:
+        return _control(args, plan, path)
     planned_status = plan.status
     verify(plan, extra=args.extra)
     replay = plan.replay
@@ -288,6 +290,114 @@ def _cmd_animate(args) -> int:
     return EXIT_OK
 
 
+def parse_gain(text: str, m: int):
+    """--gain: a scalar, m comma-separated values (diagonal) or m rows separated by ';'."""
+    try:
+        rows = [[float(v) for v in row.split(",")] for row in text.split(";")]
+    except ValueError:
+        raise InputError(f"'{text}' is not a number, a list or a matrix", field="--gain") \
+            from None
+    G = np.array(rows)
+    if G.size == 1:
+        return float(G[0, 0])
+    if G.shape == (1, m):
+        return np.diag(G[0])
+    if G.shape == (m, m):
+        return G
+    raise InputError(f"needs a scalar, {m} values or a {m} x {m} matrix", field="--gain")
+
+
+def _control(args, plan, path) -> int:
+    from pathlib import Path
+
+    from planner.control import simulate_control
+    from planner.jsonio import dumps
+    from planner.solver import verify
+
+    system = plan.system
+    if system.m == 0:
+        raise InputError("the system has no passive coordinates to damp", field="--controller")
+    gain = parse_gain(args.gain, system.m)
+    xi = parse_coordinates(args.xi, system.active, "--xi", np.zeros(system.n))
+    problem = plan.problem
+    if args.controller_from == "start":
+        x0 = system.full_configuration(problem.p_start, problem.q_start)
+        v0 = system.full_configuration(problem.pd_start, np.zeros(system.n))
+        from planner.problem import static_equilibrium
+
+        p_eq = static_equilibrium(system, problem.q_start) if problem.has_potential else None
+    else:
+        replay = verify(plan, extra=0.0).replay
+        x0 = system.full_configuration(replay.p[-1], plan.knots("q")[-1])
+        v0 = system.full_configuration(replay.pd[-1], np.zeros(system.n))
+        p_eq = replay.p_equilibrium
+    duration = args.extra if args.extra > 0 else 3.0
+    common = dict(p_eq=p_eq, torque_limit=problem.torque_limit,
+                  velocity_gain=args.velocity_gain)
+    runs = {"held still": simulate_control(system, x0, v0, duration, hold=True, **common),
+            "rns-damping": simulate_control(system, x0, v0, duration, gain=gain, **common)}
+    if np.any(xi):
+        runs["rns-damping + xi"] = simulate_control(system, x0, v0, duration, gain=gain, xi=xi,
+                                                    **common)
+    report = {"solution": str(path), "controller": "rns-damping", "from": args.controller_from,
+              "gain": gain, "xi": xi, "duration_s": duration, "runs": {}}
+    lines = [f"{system.name}: vibration suppression (32) from the {args.controller_from} "
+             f"of the plan, {duration:g} s, gain {args.gain}"]
+    for name, run in runs.items():
+        report["runs"][name] = {"decay_rate_per_s": run.decay_rate(),
+                                "energy_start": run.energy[0], "energy_end": run.energy[-1],
+                                "peak_torque": run.peak_torque,
+                                "torque_saturated_fraction": run.saturated,
+                                "null_space_coupling_max": float(run.coupling_null.max()),
+                                "t": run.t, "energy": run.energy, "p": run.p, "q": run.q}
+        lines.append(f"  {name:17s} energy {run.energy[0]:.3e} -> {run.energy[-1]:.3e} J, "
+                     f"decay rate {run.decay_rate():.3f} /s, peak torque {run.peak_torque:.3g}"
+                     + (f", |H_pq (E - H_pq^+ H_pq) xi| <= {run.coupling_null.max():.1e}"
+                        if name.endswith("xi") else ""))
+    out = Path(args.out) if args.out else path.parent
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "control.json").write_text(dumps(report) + "\n")
+    if not args.no_plots:
+        from planner.plots import plot_control
+
+        plot_control(system.name, runs, out / "control.png")
+    lines.append(f"  wrote {out / 'control.json'}")
+    print("\n".join(lines))
+    return EXIT_OK
+
+
+def _cmd_map(args) -> int:
+    from pathlib import Path
+
+    from planner.case import load_case
+    from planner.maps import coupling_maps, plot_maps
+    from planner.system import build_system
+
+    case = load_case(args.case)
+    system = build_system(case)
+    for name in args.joints:
+        if name not in system.active:
+            raise InputError(f"'{name}' is not an active joint (active: "
+                             f"{', '.join(system.active)})", file=case.label, field="--joints")
+    if args.joints[0] == args.joints[1]:
+        raise InputError("needs two different joints", field="--joints")
+    if args.grid < 2:
+        raise InputError("must be at least 2", field="--grid")
+    q0 = case.default_active_start(system)
+    p0 = np.zeros(system.m)
+    maps = coupling_maps(system, q0, p0, tuple(args.joints), grid=args.grid)
+    out = Path(args.out) if args.out else Path("results") / case.name
+    npz = maps.save(out / "maps.npz")
+    paths = [] if args.no_plots else plot_maps(maps, system.name, out)
+    failing = int(np.sum(~maps.range_condition))
+    print(f"{system.name}: maps over {args.grid} x {args.grid} of {args.joints[0]}, "
+          f"{args.joints[1]} in {maps.time_s:.2f} s; range condition (35) fails at "
+          f"{failing} of {maps.range_condition.size} points; reaction null space dimension "
+          f"{int(maps.null_space_dimension.min())}..{int(maps.null_space_dimension.max())}")
+    print(f"wrote {npz}" + (f" and {len(paths)} figures" if paths else ""))
+    return EXIT_OK
+
+
 def _cmd_bench(args) -> int:
     if args.what == "dynamics":
         from planner.bench.dynamics import run
@@ -362,7 +472,33 @@ def build_parser() -> argparse.ArgumentParser:
                           help="also replay open loop: pin.aba driven by the planned torques")
     simulate.add_argument("--out", help="output directory (default: the solution's)")
     simulate.add_argument("--no-plots", action="store_true", help="skip the PNG figures")
+    simulate.add_argument("--controller", choices=["rns-damping"],
+                          help="closed-loop vibration suppression (32) for --extra seconds, "
+                               "against the arm held still")
+    simulate.add_argument("--gain", default="1.0", metavar="G",
+                          help="rns-damping gain: scalar, m values (diagonal) or rows a,b;c,d")
+    simulate.add_argument("--xi", metavar="V1,V2,...",
+                          help="rns-damping: a constant null-space motion xi (joint rates)")
+    simulate.add_argument("--controller-from", choices=["stop", "start"], default="stop",
+                          help="run the controller after the plan's stop (default), or from "
+                               "the case's start state instead of the plan")
+    simulate.add_argument("--velocity-gain", type=float, default=50.0,
+                          help="inner joint velocity loop gain [1/s] (50)")
     simulate.set_defaults(run=_cmd_simulate)
+
+    mapper = sub.add_parser(
+        "map", help="coupling and compensability maps over two joints",
+        description="Over a grid of two active joints (the others at the start "
+                    "configuration): the dynamic-coupling index (38), the compensability index "
+                    "(36) with the set where (35) fails, the reaction null-space dimension and "
+                    "the smallest singular value of the generalized Jacobian (14); heat maps "
+                    "and maps.npz.")
+    mapper.add_argument("case", metavar="CASE.yaml")
+    mapper.add_argument("--joints", nargs=2, required=True, metavar=("J1", "J2"))
+    mapper.add_argument("--grid", type=int, default=50, help="points per joint (50)")
+    mapper.add_argument("--out", help="output directory (default results/<name>/)")
+    mapper.add_argument("--no-plots", action="store_true", help="skip the PNG figures")
+    mapper.set_defaults(run=_cmd_map)
 
     comp = sub.add_parser(
         "compare", help="reactionless path vs optimized plan vs quintic baseline",

@@ -216,3 +216,21 @@ def plot_comparison(comparison, out_dir: str | Path) -> dict[str, Path]:
         ax.legend(fontsize=7)
         paths["vibration"] = _finish(fig, out / "comparison_vibration.png")
     return paths
+
+
+def plot_control(name: str, runs: dict, path: Path) -> Path:
+    """Passive energy decay under the vibration-suppression law against the arm held still."""
+    plt = _pyplot()
+    fig, axes = plt.subplots(2, 1, figsize=(8, 5.4), sharex=True)
+    for label, run in runs.items():
+        axes[0].semilogy(run.t, _positive(run.energy),
+                         label=f"{label} (decay {run.decay_rate():.2f}/s)")
+        for j in range(run.p.shape[1]):
+            axes[1].plot(run.t, run.p[:, j], label=label if j == 0 else None,
+                         color=axes[0].lines[-1].get_color(), lw=1)
+    axes[0].set_ylabel("passive energy [J]")
+    axes[1].set_ylabel("passive p")
+    axes[1].set_xlabel("t [s]")
+    axes[0].set_title(f"{name}: vibration suppression (32) vs the arm held still")
+    axes[0].legend(fontsize=7)
+    return _finish(fig, path)

@@ -99,10 +99,12 @@ def run(out_dir: str | Path = "results", states: int = 1000, compile: bool = Tru
         print(f"{label:36s} build {row['build_s']:.3f} s  map {row['symbolic_us']:.2f} us/state"
               + (f"  compiled {row['compiled_us']:.2f} us/state" if "compiled_us" in row else "")
               + f"  pinocchio {row['pinocchio_us']:.2f} us/state")
+    maps = bench_maps(root)
+    print(f"coupling maps, spatial 7-DOF, 100 x 100: {maps['time_s']:.2f} s")
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     report = out / "bench-dynamics.md"
-    report.write_text(_markdown(rows, states, compile))
+    report.write_text(_markdown(rows, states, compile) + _maps_markdown(maps))
     print(f"wrote {report}")
     return report
 
@@ -148,6 +150,34 @@ def _markdown(rows: list[dict], states: int, compile: bool) -> str:
         "",
     ]
     return "\n".join(lines)
+
+
+def bench_maps(root: Path, grid: int = 100) -> dict:
+    """``planner map`` on the spatial 7-DOF model over grid x grid (best of 3, after one
+    warm-up that builds the functions)."""
+    from planner.case import load_case
+    from planner.maps import coupling_maps
+    from planner.system import build_system
+
+    case = load_case(root / "problems/free_floating/spatial_7dof.yaml")
+    system = build_system(case)
+    q0 = case.default_active_start(system)
+    start = time.perf_counter()
+    coupling_maps(system, q0, np.zeros(system.m), ("panda_joint2", "panda_joint4"), grid=grid)
+    first = time.perf_counter() - start
+    best = _best(lambda: coupling_maps(system, q0, np.zeros(system.m),
+                                       ("panda_joint2", "panda_joint4"), grid=grid), repeat=3)
+    return {"grid": grid, "first_s": first, "time_s": best}
+
+
+def _maps_markdown(maps: dict) -> str:
+    return ("\n## Coupling maps\n\n"
+            f"`planner map` on the spatial 7-DOF model (panda_joint2 x panda_joint4, "
+            f"{maps['grid']} x {maps['grid']} = {maps['grid'] ** 2} configurations: indices "
+            f"(36) and (38), range condition (35), null-space dimension, smallest singular "
+            f"value of (14)): {maps['time_s']:.2f} s per grid ({maps['first_s']:.2f} s the "
+            "first time, building the functions); `Function.map` on two threads, then batched "
+            "numpy SVDs.\n")
 
 
 def _cpus() -> int:

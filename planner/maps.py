@@ -1,0 +1,153 @@
+"""``planner map``: coupling and compensability over a grid of two joints.
+
+Over a grid of two active joints (the others at the case's start configuration, the passive
+coordinates at their start) this evaluates, vectorized (``Function.map`` over the grid, then
+batched numpy linear algebra):
+
+- the dynamic-coupling index (38), ``1 / prod sv(H_p^-1 H_pq)``;
+- the compensability index (36), ``1 / prod sv(J_m^+ J_e)`` on the selected components, and
+  the set where the range condition (35) fails;
+- the dimension of the reaction null space, ``n - rank(H_pq)``;
+- the smallest singular value of the generalized Jacobian (14) on the selected components.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import casadi as ca
+import numpy as np
+
+from planner.formulation import RANGE_RTOL, RANK_RTOL
+
+
+@dataclass
+class CouplingMaps:
+    joints: tuple[str, str]
+    axes: tuple[np.ndarray, np.ndarray]  # rad
+    coupling_index: np.ndarray  # (38), shape (len(axes[0]), len(axes[1]))
+    compensability_index: np.ndarray  # (36)
+    range_condition: np.ndarray  # bool: (35) holds
+    range_residual: np.ndarray
+    null_space_dimension: np.ndarray  # int
+    jacobian_min_singular_value: np.ndarray
+    time_s: float
+
+    def save(self, path: str | Path) -> Path:
+        path = Path(path)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        np.savez(path, joints=np.array(self.joints), axis_0=self.axes[0], axis_1=self.axes[1],
+                 coupling_index=self.coupling_index,
+                 compensability_index=self.compensability_index,
+                 range_condition=self.range_condition, range_residual=self.range_residual,
+                 null_space_dimension=self.null_space_dimension,
+                 jacobian_min_singular_value=self.jacobian_min_singular_value)
+        return path
+
+
+def _inverse_product(singular_values: np.ndarray) -> np.ndarray:
+    product = np.prod(singular_values, axis=-1)
+    with np.errstate(divide="ignore"):
+        return np.where(product > 0, 1.0 / np.where(product > 0, product, 1.0), np.inf)
+
+
+def _grid_function(system) -> ca.Function:
+    """(p, q) -> H_p, H_pq, J_p, J_q, J_hat: one function, mapped over the grid."""
+    eq, f = system.equations, system.formulation
+    H_p, H_pq, _ = eq.mass_matrix(eq.p, eq.q)
+    J_p, J_q = eq.jacobians(eq.p, eq.q)
+    J_hat = f.generalized_jacobian(eq.p, eq.q)
+    return ca.Function("grid", [eq.p, eq.q], [H_p, H_pq, J_p, J_q, J_hat])
+
+
+def coupling_maps(system, q0: np.ndarray, p0: np.ndarray, joints: tuple[str, str],
+                  grid: int = 50, ranges=None) -> CouplingMaps:
+    """The maps over ``grid`` x ``grid`` values of two joints (their limits, else +-pi)."""
+    start = time.perf_counter()
+    i, j = (system.active.index(name) for name in joints)
+    limits = system.active_limits()
+    axes = []
+    for k in (i, j):
+        lo, hi = limits["lower"][k], limits["upper"][k]
+        lo = lo if np.isfinite(lo) else -np.pi
+        hi = hi if np.isfinite(hi) else np.pi
+        if ranges is not None:
+            lo, hi = ranges[len(axes)]
+        axes.append(np.linspace(lo, hi, grid))
+    A0, A1 = np.meshgrid(axes[0], axes[1], indexing="ij")
+    count = A0.size
+    Q = np.repeat(np.asarray(q0, dtype=float)[:, None], count, axis=1)
+    Q[i], Q[j] = A0.ravel(), A1.ravel()
+    P = np.repeat(np.asarray(p0, dtype=float)[:, None], count, axis=1)
+    outputs = _grid_function(system).map(count, "thread", 2)(P, Q)
+    m, n = system.m, system.n
+    H_p, H_pq, J_p, J_q, J_hat = (np.array(o) for o in outputs)
+    # horizontally concatenated blocks -> stacks (count, rows, cols)
+    H_p = H_p.reshape(m, count, m).transpose(1, 0, 2)
+    H_pq = H_pq.reshape(m, count, n).transpose(1, 0, 2)
+    rows = system.component_rows
+    J_p = J_p.reshape(6, count, m).transpose(1, 0, 2)[:, rows]
+    J_q = J_q.reshape(6, count, n).transpose(1, 0, 2)[:, rows]
+    J_hat = J_hat.reshape(6, count, n).transpose(1, 0, 2)[:, rows]
+
+    coupling = _inverse_product(np.linalg.svd(np.linalg.solve(H_p, H_pq), compute_uv=False))
+    sv_pq = np.linalg.svd(H_pq, compute_uv=False)
+    rank = np.sum(sv_pq > RANK_RTOL * sv_pq.max(axis=1, keepdims=True), axis=1)
+    J_m_pinv = np.linalg.pinv(J_q, rcond=RANK_RTOL)
+    A = J_m_pinv @ J_p
+    compensability = _inverse_product(np.linalg.svd(A, compute_uv=False))
+    scale = np.linalg.norm(J_p, axis=(1, 2))
+    residual = np.where(scale > 0, np.linalg.norm(J_p - J_q @ A, axis=(1, 2))
+                        / np.where(scale > 0, scale, 1.0), 0.0)
+    jac_min = np.linalg.svd(J_hat, compute_uv=False).min(axis=1)
+    shape = A0.shape
+    return CouplingMaps(
+        joints=tuple(joints), axes=(axes[0], axes[1]),
+        coupling_index=coupling.reshape(shape),
+        compensability_index=compensability.reshape(shape),
+        range_condition=(residual <= RANGE_RTOL).reshape(shape),
+        range_residual=residual.reshape(shape),
+        null_space_dimension=(n - rank).reshape(shape),
+        jacobian_min_singular_value=jac_min.reshape(shape),
+        time_s=time.perf_counter() - start)
+
+
+def plot_maps(maps: CouplingMaps, system_name: str, out_dir: str | Path) -> list[Path]:
+    from matplotlib.colors import LogNorm
+
+    from planner.plots import _finish, _pyplot
+
+    plt = _pyplot()
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    degrees = [np.degrees(a) for a in maps.axes]
+    extent = [degrees[0][0], degrees[0][-1], degrees[1][0], degrees[1][-1]]
+    panels = [
+        ("coupling_index", "dynamic-coupling index (38)", maps.coupling_index, True),
+        ("compensability_index", "compensability index (36); hatched: (35) fails",
+         maps.compensability_index, True),
+        ("null_space_dimension", "reaction null-space dimension",
+         maps.null_space_dimension.astype(float), False),
+        ("jacobian_min_singular_value", "smallest singular value of J^ (14)",
+         maps.jacobian_min_singular_value, False),
+    ]
+    paths = []
+    for name, title, values, log in panels:
+        fig, ax = plt.subplots(figsize=(5.6, 4.6))
+        data = np.where(np.isfinite(values), values, np.nan).T
+        positive = data[np.isfinite(data) & (data > 0)]
+        norm = LogNorm(positive.min(), positive.max()) if log and positive.size and \
+            positive.max() > positive.min() else None
+        image = ax.imshow(data, origin="lower", extent=extent, aspect="auto", norm=norm,
+                          cmap="viridis", interpolation="nearest")
+        fig.colorbar(image, ax=ax)
+        if name == "compensability_index" and not np.all(maps.range_condition):
+            ax.contourf(degrees[0], degrees[1], (~maps.range_condition).T.astype(float),
+                        levels=[0.5, 1.5], hatches=["//"], colors="none")
+        ax.set_xlabel(f"{maps.joints[0]} [deg]")
+        ax.set_ylabel(f"{maps.joints[1]} [deg]")
+        ax.set_title(f"{system_name}: {title}", fontsize=9)
+        paths.append(_finish(fig, out / f"map_{name}.png"))
+    return paths
