@@ -409,6 +409,11 @@ def _cmd_bench(args) -> int:
 
         run(out_dir=args.out, quick=args.quick)
         return EXIT_OK
+    if args.what == "peers":
+        from planner.bench.peers import run
+
+        run(out_dir=args.out, repeats=1 if args.quick else 5)
+        return EXIT_OK
     raise InputError(f"unknown benchmark '{args.what}'", field="bench")
 
 
@@ -528,9 +533,10 @@ def build_parser() -> argparse.ArgumentParser:
     anim.set_defaults(run=_cmd_animate)
 
     bench = sub.add_parser("bench", help="benchmarks; results go to results/")
-    bench.add_argument("what", choices=["dynamics", "solve"])
+    bench.add_argument("what", choices=["dynamics", "solve", "peers"])
     bench.add_argument("--quick", action="store_true",
-                       help="solve: a few cases, one repeat, a short grid sweep")
+                       help="solve: a few cases, one repeat, a short grid sweep; peers: one "
+                            "repeat")
     bench.add_argument("--out", default="results", help="directory of the report (results/)")
     bench.add_argument("--states", type=int, default=1000, help="batch size (1000)")
     bench.add_argument("--no-compile", action="store_true",

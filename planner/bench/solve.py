@@ -118,6 +118,8 @@ def library(root: Path) -> list[Path]:
 
     cases = []
     for path in sorted((root / "problems").rglob("*.yaml")):
+        if path.parent.name == "benchmarks":  # the peers' reference problems: bench peers
+            continue
         case = load_case(path)
         if case.task is not None and case.task.goal is not None and not case.model.secondary_joints:
             cases.append(path)

@@ -1,0 +1,205 @@
+"""Crocoddyl peer for ``planner bench peers``: BoxFDDP on the same Pinocchio model.
+
+The model is the planner's own assembled Pinocchio model (virtual base joints above the URDF
+root), so both tools see identical dynamics. Under-actuation is an actuation model: the passive
+coordinates get ``F_p = -K p - D p'`` (zero for a free base), the active joints the controls.
+For a free base (no spring) the actuation is Crocoddyl's ``ActuationModelFull`` with zero-width
+control bounds on the passive coordinates, all in C++; with springs it is a Python
+``ActuationModelAbstract``. Closest equivalent costs (Crocoddyl's quadratic costs are
+``1/2 w r^2``, so weights are doubled): running ``base_motion`` and ``effort`` as weighted state
+and control residuals; ``residual_vibration`` as a terminal state cost
+``1/2 (K p^2 + H_p p'^2)`` with H_p at the goal; and the rest-to-rest goal (active
+coordinates at the goal, at rest), which FDDP cannot impose exactly, as a heavy terminal
+penalty. Integrator: RK4 (or Euler), the planner's time grid (N intervals of T/N).
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+import time
+
+import numpy as np
+
+GOAL_WEIGHT = 1e5  # terminal penalty on the active goal and rest: Crocoddyl's "constraint"
+
+
+def _system(spec: dict):
+    from planner.case import case_from_dict
+    from planner.system import build_system
+
+    base = spec["base"]
+    model = {"urdf": spec["urdf"], "base": {"type": base["type"], "dofs": base["dofs"]},
+             "gravity": spec.get("gravity", [0.0, 0.0, 0.0])}
+    if base["type"] == "flexible":
+        model["base"]["stiffness"] = base["stiffness"]
+        model["base"]["damping"] = base["damping"]
+    return build_system(case_from_dict({"name": spec["name"], "model": model}))
+
+
+def _actuation(crocoddyl, state, system):
+    nv = system.model.nv
+    P, Q = system.passive_index, system.active_index
+    if not np.any(system.stiffness) and not np.any(system.damping):
+        how = "full actuation, passive controls boxed to 0"
+        return crocoddyl.ActuationModelFull(state), nv, how
+
+    class PassiveSprings(crocoddyl.ActuationModelAbstract):
+        """tau = S u on the active joints, F_p = -K p - D p' on the passive ones."""
+
+        def __init__(self):
+            crocoddyl.ActuationModelAbstract.__init__(self, state, len(Q))
+            self.S = np.zeros((nv, len(Q)))
+            self.S[Q, np.arange(len(Q))] = 1.0
+            self.dx = np.zeros((nv, 2 * nv))
+            self.dx[np.ix_(P, P)] = -system.stiffness
+            self.dx[np.ix_(P, nv + P)] = -system.damping
+
+        def calc(self, data, x, u=None):
+            tau = np.zeros(nv)
+            if u is not None:
+                tau[Q] = u
+            tau[P] = -system.stiffness @ x[P] - system.damping @ x[nv + P]
+            data.tau[:] = tau
+
+        def calcDiff(self, data, x, u=None):
+            data.dtau_dx[:, :] = self.dx
+            data.dtau_du[:, :] = self.S
+
+        def commands(self, data, x, tau):
+            data.u[:] = tau[Q]
+
+    return PassiveSprings(), len(Q), "Python actuation model with the base spring-damper"
+
+
+def build(spec: dict, integrator: str = "rk4"):
+    import crocoddyl
+    import pinocchio as pin
+
+    system = _system(spec)
+    model = system.model
+    nv = model.nv
+    P, Q = system.passive_index, system.active_index
+    state = crocoddyl.StateMultibody(model)
+    actuation, nu, how = _actuation(crocoddyl, state, system)
+    T, N = float(spec["duration"]), int(spec["intervals"])
+    dt = T / N
+    objective = spec["objective"]
+
+    def control_index(i):  # column of u for active joint i
+        return Q[i] if nu == nv else i
+
+    running = crocoddyl.CostModelSum(state, nu)
+    motion = objective.get("base_motion", {})
+    if motion:
+        w = np.zeros(2 * nv)
+        for name, weight in motion.items():
+            w[nv + P[system.passive.index(name)]] = 2.0 * weight
+        running.addCost("base_motion", crocoddyl.CostModelResidual(
+            state, crocoddyl.ActivationModelWeightedQuad(w),
+            crocoddyl.ResidualModelState(state, np.zeros(2 * nv), nu)), 1.0)
+    effort = objective.get("effort", 0.0)
+    if effort:
+        wu = np.zeros(nu)
+        wu[[control_index(i) for i in range(system.n)]] = 2.0 * effort
+        running.addCost("effort", crocoddyl.CostModelResidual(
+            state, crocoddyl.ActivationModelWeightedQuad(wu),
+            crocoddyl.ResidualModelControl(state, nu)), 1.0)
+
+    x_goal = np.zeros(2 * nv)
+    x_goal[Q] = spec["q_goal"]
+    terminal = crocoddyl.CostModelSum(state, nu)
+    w_goal = np.zeros(2 * nv)
+    w_goal[Q] = w_goal[nv + Q] = 2.0 * GOAL_WEIGHT
+    terminal.addCost("goal", crocoddyl.CostModelResidual(
+        state, crocoddyl.ActivationModelWeightedQuad(w_goal),
+        crocoddyl.ResidualModelState(state, x_goal, nu)), 1.0)
+    if objective.get("residual_vibration"):
+        data = model.createData()
+        M = pin.crba(model, data, system.full_configuration(spec.get("p_start", np.zeros(
+            system.m)), spec["q_goal"]))
+        H_p = M[np.ix_(P, P)]
+        w_vib = np.zeros(2 * nv)
+        w_vib[P] = np.diag(system.stiffness)
+        w_vib[nv + P] = np.diag(H_p)
+        terminal.addCost("residual_vibration", crocoddyl.CostModelResidual(
+            state, crocoddyl.ActivationModelWeightedQuad(objective["residual_vibration"] * w_vib),
+            crocoddyl.ResidualModelState(state, np.zeros(2 * nv), nu)), 1.0)
+
+    lower, upper = np.zeros(nu), np.zeros(nu)
+    for i in range(system.n):
+        lower[control_index(i)] = -spec["torque_limit"][i]
+        upper[control_index(i)] = spec["torque_limit"][i]
+
+    def dynamics(costs):
+        dam = crocoddyl.DifferentialActionModelFreeFwdDynamics(state, actuation, costs)
+        dam.u_lb, dam.u_ub = lower, upper
+        return dam
+
+    if integrator == "rk4":
+        def integrate(dam, step):
+            return crocoddyl.IntegratedActionModelRK(dam, crocoddyl.RKType.four, step)
+    else:
+        def integrate(dam, step):
+            return crocoddyl.IntegratedActionModelEuler(dam, step)
+
+    running_model = integrate(dynamics(running), dt)
+    terminal_model = integrate(dynamics(terminal), 0.0)
+    x0 = np.zeros(2 * nv)
+    x0[P] = spec.get("p_start", np.zeros(system.m))
+    x0[Q] = spec["q_start"]
+    problem = crocoddyl.ShootingProblem(x0, [running_model] * N, terminal_model)
+    # one thread: on this 2-core machine Crocoddyl's OpenMP split of the 50 nodes makes every
+    # calc/calcDiff about 10x slower (thread synchronisation), so one is its best setting
+    problem.nthreads = 1
+    return system, problem, x0, nu, how
+
+
+def _initial_guess(problem, x0, N, nu):
+    xs = [x0.copy() for _ in range(N + 1)]
+    us = [np.zeros(nu) for _ in range(N)]
+    return xs, us
+
+
+def solve(spec: dict, repeats: int = 5, integrator: str = "rk4") -> dict:
+    import crocoddyl
+
+    start = time.perf_counter()
+    system, problem, x0, nu, how = build(spec, integrator)
+    solver = crocoddyl.SolverBoxFDDP(problem)
+    build_s = time.perf_counter() - start
+    N = int(spec["intervals"])
+    times, converged = [], False
+    for _ in range(max(1, repeats)):
+        xs, us = _initial_guess(problem, x0, N, nu)
+        start = time.perf_counter()
+        converged = solver.solve(xs, us, 1000, False)
+        times.append(time.perf_counter() - start)
+    nv = system.model.nv
+    P, Q = system.passive_index, system.active_index
+    X = np.array(solver.xs)
+    U = np.array(solver.us)
+    tau = U[:, Q] if nu == nv else U
+    tau = np.vstack([tau, tau[-1:]])  # zero-order hold: the last interval's torque at T
+    T = float(spec["duration"])
+    return {
+        "peer": f"crocoddyl-boxfddp-{integrator}",
+        "version": getattr(crocoddyl, "__version__", "?"),
+        "status": "converged" if converged else "not converged",
+        "success": bool(converged), "iterations": int(solver.iter),
+        "objective": float(solver.cost), "build_s": build_s, "solve_s": times,
+        "t": np.linspace(0.0, T, N + 1).tolist(),
+        "q": X[:, Q].tolist(), "qd": X[:, nv + Q].tolist(),
+        "p": X[:, P].tolist(), "pd": X[:, nv + P].tolist(), "tau": tau.tolist(),
+        "control": "zero-order hold",
+        "notes": f"{how}; the active goal and rest as a terminal penalty (weight "
+                 f"{GOAL_WEIGHT:g}); {integrator} integration on the planner's grid",
+    }
+
+
+if __name__ == "__main__":
+    spec_path = sys.argv[1]
+    reps = int(sys.argv[2]) if len(sys.argv) > 2 else 1
+    method = sys.argv[3] if len(sys.argv) > 3 else "rk4"
+    with open(spec_path) as handle:
+        print(json.dumps(solve(json.load(handle), reps, method)))

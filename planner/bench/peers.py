@@ -1,0 +1,311 @@
+"""``planner bench peers``: planner, Crocoddyl and Drake on the same reference problems.
+
+For each reference problem of ``problems/benchmarks/`` (P1, P2; P3 for planner alone), in one
+run on one machine:
+
+- **first solve**: a fresh Python process with an empty cache, from the problem to the solution,
+  including imports, model building, any derivative generation or compilation (wall time
+  measured outside the process);
+- **repeat solve**: the median of 5 solves of the same built problem, each from the same fresh
+  initial guess (planner: its default reactionless warm start; Crocoddyl: the start state held,
+  zero torques; Drake: straight-line states, zero inputs), never the previous solution;
+- iterations, each tool's own objective, and **planner's objective evaluated on the replay**
+  of every solution (the peers' active trajectories prescribed through a cubic Hermite
+  interpolant of their knot positions and rates, the passive rows integrated by planner's
+  independent integrator), with the replayed terminal base disturbance / residual energy and
+  how far each tool's own passive trajectory is from that replay. Each peer's torques are also
+  replayed open loop (``pin.aba``; Crocoddyl's zero-order hold, Drake's first-order hold).
+
+Writes ``results/PEERS.md`` and ``results/peers.json``. The peers are an optional extra
+(``pip install -e '.[peers]'``), never a runtime dependency.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+PROBLEMS = {"P1": "problems/benchmarks/p1_planar_3r.yaml",
+            "P2": "problems/benchmarks/p2_flexible_2r.yaml",
+            "P3": "problems/benchmarks/p3_spatial_7dof.yaml"}
+# tool -> (module, extra arguments)
+PEERS = {"crocoddyl-rk4": ("planner.bench.peer_crocoddyl", ["rk4"]),
+         "crocoddyl-euler": ("planner.bench.peer_crocoddyl", ["euler"]),
+         "drake": ("planner.bench.peer_drake", [])}
+
+
+def spec_from_case(path: Path) -> dict:
+    """The reference problem as plain data, for the peers."""
+    from planner.case import load_case
+    from planner.problem import build_problem
+    from planner.system import build_system
+
+    case = load_case(path)
+    system = build_system(case)
+    problem = build_problem(case, system)
+    w = problem.weights
+    objective = {}
+    if np.any(w.base_motion):
+        objective["base_motion"] = {name: float(v) for name, v in
+                                    zip(system.passive, w.base_motion, strict=True) if v}
+    if w.effort:
+        objective["effort"] = w.effort
+    if w.residual_vibration:
+        objective["residual_vibration"] = w.residual_vibration
+    return {"name": case.name, "urdf": str(case.urdf_path), "root_link": system.root_link,
+            "base": {"type": system.base_type, "dofs": system.base_dofs,
+                     "stiffness": system.stiffness[:len(system.base_dofs),
+                                                   :len(system.base_dofs)].tolist(),
+                     "damping": system.damping[:len(system.base_dofs),
+                                               :len(system.base_dofs)].tolist()},
+            "active": system.active, "passive": system.passive,
+            "q_start": problem.q_start.tolist(), "q_goal": problem.q_goal.tolist(),
+            "p_start": problem.p_start.tolist(), "duration": problem.duration,
+            "intervals": case.transcription.intervals,
+            "torque_limit": problem.torque_limit.tolist(),
+            "gravity": list(system.model.gravity.linear), "objective": objective}
+
+
+class HermiteMotion:
+    """q(t) through knots by cubic Hermite interpolation of (q, q'): the peers' trajectories
+    as a motion to replay."""
+
+    def __init__(self, t, q, qd) -> None:
+        self.t, self.q, self.qd = (np.asarray(a, dtype=float) for a in (t, q, qd))
+
+    def __call__(self, t):
+        t = np.clip(np.atleast_1d(np.asarray(t, dtype=float)), self.t[0], self.t[-1])
+        k = np.clip(np.searchsorted(self.t, t, side="right") - 1, 0, len(self.t) - 2)
+        h = (self.t[k + 1] - self.t[k])[:, None]
+        s = ((t - self.t[k]) / h[:, 0])[:, None]
+        q0, q1, v0, v1 = self.q[k], self.q[k + 1], self.qd[k] * h, self.qd[k + 1] * h
+        h00, h10, h01, h11 = 2 * s**3 - 3 * s**2 + 1, s**3 - 2 * s**2 + s, -2 * s**3 + 3 * s**2, \
+            s**3 - s**2
+        d00, d10, d01, d11 = 6 * s**2 - 6 * s, 3 * s**2 - 4 * s + 1, -6 * s**2 + 6 * s, \
+            3 * s**2 - 2 * s
+        e00, e10, e01, e11 = 12 * s - 6, 6 * s - 4, -12 * s + 6, 6 * s - 2
+        pos = h00 * q0 + h10 * v0 + h01 * q1 + h11 * v1
+        vel = (d00 * q0 + d10 * v0 + d01 * q1 + d11 * v1) / h
+        acc = (e00 * q0 + e10 * v0 + e01 * q1 + e11 * v1) / h**2
+        return pos, vel, acc
+
+
+def _fresh_process(args: list[str]) -> tuple[float, dict | None, str]:
+    with tempfile.TemporaryDirectory() as cache:
+        env = {**os.environ, "PLANNER_CACHE": cache}
+        start = time.perf_counter()
+        out = subprocess.run([sys.executable, *args], env=env, capture_output=True, text=True,
+                             timeout=7200)
+        wall = time.perf_counter() - start
+    if out.returncode != 0:
+        return wall, None, out.stderr.strip().splitlines()[-1] if out.stderr.strip() else "?"
+    return wall, json.loads(out.stdout.strip().splitlines()[-1]), ""
+
+
+_PLANNER_FIRST = """
+import json, sys
+import planner
+plan = planner.solve(sys.argv[1], quiet=True)
+print(json.dumps({"status": plan.status, "iterations": plan.iterations}))
+"""
+
+
+def planner_entry(path: Path, repeats: int) -> dict:
+    from planner.case import load_case
+    from planner.nlp import CollocationNLP
+    from planner.problem import build_problem
+    from planner.solver import initial_guess, make_plan, verify
+    from planner.system import build_system
+    from planner.transcription import make_transcription
+
+    first_wall, first, error = _fresh_process(["-c", _PLANNER_FIRST, str(path)])
+    case = load_case(path)
+    problem = build_problem(case, build_system(case))
+    transcription = make_transcription(case.transcription.method, case.transcription.intervals)
+    nlp = CollocationNLP(problem, transcription, ipopt=case.solver.ipopt, quiet=True,
+                         derivatives=case.solver.derivatives, compile=case.solver.compile)
+    times, raw, guess = [], None, None
+    for _ in range(repeats):
+        start = time.perf_counter()
+        guess = initial_guess(nlp, case.warm_start)
+        raw = nlp.solve(guess.pop("w"))
+        times.append(time.perf_counter() - start)
+    plan = verify(make_plan(nlp, raw, guess))
+    return {"tool": "planner (HS collocation + IPOPT, exact Hessian)", "first_s": first_wall,
+            "first_status": (first or {}).get("status", error), "repeat_s": times,
+            "iterations": plan.iterations, "status": plan.status,
+            "objective": plan.objective["total"], "plan": plan}
+
+
+def peer_entry(name: str, spec: dict, spec_path: Path, repeats: int) -> dict:
+    module, extra = PEERS[name]
+    first_wall, first, error = _fresh_process(["-m", module, str(spec_path), "1", *extra])
+    if first is None:
+        return {"tool": name, "error": f"first solve failed: {error}"}
+    import importlib
+
+    result = importlib.import_module(module).solve(spec, repeats, *extra)
+    return {"tool": result["peer"], "first_s": first_wall, "first_status": first["status"],
+            "repeat_s": result["solve_s"], "iterations": result["iterations"],
+            "status": result["status"], "objective": result["objective"], "result": result}
+
+
+def replay_peer(problem, result: dict) -> dict:
+    """A peer's solution through planner's replay: kinematic (Hermite) and torque-driven."""
+    from planner.compare import objective_on_replay
+    from planner.simulate import replay_motion, torque_replay
+
+    system = problem.system
+    t = np.asarray(result["t"], dtype=float)
+    motion = HermiteMotion(t, result["q"], result["qd"])
+    replay = replay_motion(system, motion, float(t[-1]), problem.p_start, problem.pd_start)
+    own_p = np.asarray(result["p"], dtype=float).reshape(len(t), -1)
+    at_knots = np.array([np.interp(t, replay.t, replay.p[:, j]) for j in range(system.m)]).T
+    deviation = float(np.abs(at_knots - own_p).max()) if system.m else 0.0
+    tau = np.asarray(result["tau"], dtype=float)
+    if result.get("control") == "zero-order hold":  # piecewise constant: sample the steps
+        t_points = np.repeat(t, 2)[1:-1]
+        tau_points = np.repeat(tau[:-1], 2, axis=0)
+        t_points[1::2] -= 1e-9
+    else:
+        t_points, tau_points = t, tau
+    open_loop = torque_replay(system, t_points, tau_points,
+                              system.full_configuration(problem.p_start, result["q"][0]),
+                              system.full_configuration(problem.pd_start, result["qd"][0]), t)
+    metrics = replay.metrics(system, float(np.abs(np.asarray(result["q"])[-1]
+                                                  - problem.q_goal).max()))
+    return {"objective_on_replay": objective_on_replay(problem, replay)["total"],
+            "replay_deviation": deviation,
+            "base_attitude_change": metrics["base_attitude_change"],
+            "residual_vibration_energy": metrics["residual_vibration_energy"],
+            "goal_error": metrics["goal_error"],
+            "open_loop_active_deviation": float(np.abs(open_loop["q"] - np.asarray(
+                result["q"])).max()),
+            "open_loop_goal_error": float(np.abs(open_loop["q"][-1] - problem.q_goal).max())}
+
+
+def run(out_dir: str | Path = "results", repeats: int = 5, root: Path | None = None,
+        peers: tuple[str, ...] = tuple(PEERS)) -> Path:
+    root = Path(root or Path.cwd())
+    missing = [p for p in peers if not _available(p)]
+    if missing:
+        from planner.errors import InputError
+
+        raise InputError(f"peer(s) not installed: {', '.join(missing)}; install the optional "
+                         "extra with pip install -e '.[peers]'", field="bench peers")
+    results = {"machine": _machine(), "problems": {}}
+    with tempfile.TemporaryDirectory() as tmp:
+        for label, rel in PROBLEMS.items():
+            path = root / rel
+            print(f"{label}: planner ...", flush=True)
+            entry = {"planner": planner_entry(path, repeats)}
+            plan = entry["planner"].pop("plan")
+            problem = plan.problem
+            entry["planner"]["replay"] = {
+                "objective_on_replay": _own_objective_on_replay(plan),
+                "replay_deviation": plan.metrics["replay_deviation"],
+                "base_attitude_change": plan.metrics["base_attitude_change"],
+                "residual_vibration_energy": plan.metrics["residual_vibration_energy"],
+                "goal_error": plan.metrics["goal_error"]}
+            if label != "P3":
+                spec = spec_from_case(path)
+                spec_path = Path(tmp) / f"{label}.json"
+                spec_path.write_text(json.dumps(spec))
+                for peer in peers:
+                    print(f"{label}: {peer} ...", flush=True)
+                    e = peer_entry(peer, spec, spec_path, repeats)
+                    if "result" in e:
+                        e["replay"] = replay_peer(problem, e.pop("result"))
+                    entry[peer] = e
+            results["problems"][label] = {"case": rel, **entry}
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "peers.json").write_text(json.dumps(results, indent=1, default=float) + "\n")
+    report = out / "PEERS.md"
+    report.write_text(markdown(results))
+    print(f"wrote {report}")
+    return report
+
+
+def _own_objective_on_replay(plan) -> float:
+    from planner.compare import objective_on_replay
+
+    return objective_on_replay(plan.problem, plan.replay)["total"]
+
+
+def _available(peer: str) -> bool:
+    import importlib.util
+
+    module = "pydrake" if peer == "drake" else "crocoddyl"
+    return importlib.util.find_spec(module) is not None
+
+
+def _machine() -> dict:
+    from planner.bench.solve import _machine as machine
+
+    info = machine()
+    for name, module in (("crocoddyl", "crocoddyl"), ("drake", "pydrake")):
+        try:
+            imported = __import__(module)
+            info[name] = getattr(imported, "__version__", "installed")
+        except ImportError:
+            info[name] = None
+    return info
+
+
+def markdown(results: dict) -> str:
+    m = results["machine"]
+    lines = [
+        "# planner against Crocoddyl and Drake",
+        "",
+        f"Generated by `planner bench peers` on {m['date']}: {m['cpu']}, {m['cores']} cores, "
+        f"planner {m['planner']}, casadi {m['casadi']}, pinocchio {m['pinocchio']}, "
+        f"crocoddyl {m.get('crocoddyl')}, drake {m.get('drake')}.",
+        "",
+        "**first** = a fresh process with no cache (imports, model, derivative generation or "
+        "compilation, solve); **repeat** = median of 5 solves of the built problem from the "
+        "same fresh initial guess. **J replayed** = planner's objective of the case evaluated "
+        "on planner's independent replay of each tool's solution (active trajectory "
+        "prescribed through a cubic Hermite interpolant of its knots); **replay deviation** = "
+        "how far the tool's own base trajectory is from that replay; **open loop** = the "
+        "tool's torques replayed through `pin.aba`, largest active deviation from its own "
+        "trajectory. Ratios are the peer's time over planner's.",
+        ""]
+    for label, entry in results["problems"].items():
+        lines += [f"## {label}: `{entry['case']}`", "",
+                  "| tool | first [s] | repeat [s] | iterations | status | own objective | "
+                  "J replayed | replay deviation | residual energy [J] | base attitude at T "
+                  "[rad] | open loop | repeat ratio |",
+                  "|---|---|---|---|---|---|---|---|---|---|---|---|"]
+        planner_repeat = statistics.median(entry["planner"]["repeat_s"])
+        for key in ("planner", *PEERS):
+            e = entry.get(key)
+            if e is None:
+                continue
+            if "error" in e:
+                lines.append(f"| {e['tool']} | {e['error']} |" + " |" * 10)
+                continue
+            r = e.get("replay", {})
+            repeat = statistics.median(e["repeat_s"])
+
+            def f(x, fmt=".3g"):
+                return "n/a" if x is None else format(x, fmt)
+
+            lines.append(
+                f"| {e['tool']} | {e['first_s']:.2f} | {repeat:.3f} | {e['iterations']} | "
+                f"{e['status']} | {f(e['objective'], '.5g')} | "
+                f"{f(r.get('objective_on_replay'), '.5g')} | {f(r.get('replay_deviation'))} | "
+                f"{f(r.get('residual_vibration_energy'))} | "
+                f"{f(r.get('base_attitude_change'))} | "
+                f"{f(r.get('open_loop_active_deviation'))} | "
+                f"{'1' if key == 'planner' else f(repeat / planner_repeat, '.1f')} |")
+        lines.append("")
+    return "\n".join(lines)
