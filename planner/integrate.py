@@ -9,6 +9,7 @@ Hairer and Wanner's DOPRI5 code), so the solution can be sampled anywhere in bet
 
 from __future__ import annotations
 
+from bisect import bisect_right
 from collections.abc import Callable
 
 import numpy as np
@@ -112,6 +113,8 @@ class CubicSpline:
         if len(x) < 2 or np.any(np.diff(x) <= 0):
             raise ValueError("x must be increasing, with at least two points")
         self.x, self.y = x, y
+        self.xs_list = x.tolist()
+        self._poly = None
         n = len(x)
         h = np.diff(x)
         slope = np.diff(y, axis=0) / h[:, None]
@@ -128,6 +131,20 @@ class CubicSpline:
         lower[1:-1], diag[1:-1], upper[1:-1] = h[:-1] / 6, (h[:-1] + h[1:]) / 3, h[1:] / 6
         rhs[1:-1] = slope[1:] - slope[:-1]
         self.M = _thomas(lower, diag, upper, rhs)
+
+    def at(self, x: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Value, first and second derivative at one point (fast path for integrators)."""
+        if self._poly is None:
+            h = np.diff(self.x)[:, None]
+            slope = np.diff(self.y, axis=0) / h
+            M0, M1 = self.M[:-1], self.M[1:]
+            # y = y0 + b s + c s^2 + d s^3 on each interval, s = x - x_i
+            b = slope - h * (2 * M0 + M1) / 6
+            self._poly = (self.y[:-1], b, M0 / 2, (M1 - M0) / (6 * h))
+        i = min(max(bisect_right(self.xs_list, x) - 1, 0), len(self.x) - 2)
+        s = x - self.xs_list[i]
+        a, b, c, d = (coefficient[i] for coefficient in self._poly)
+        return (a + s * (b + s * (c + s * d)), b + s * (2 * c + 3 * s * d), 2 * c + 6 * s * d)
 
     def __call__(self, xs, derivative: int = 0) -> np.ndarray:
         if derivative not in (0, 1, 2):

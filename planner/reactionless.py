@@ -48,6 +48,18 @@ class JointPath:
     def length(self) -> float:
         return float(self._length[-1])
 
+    def at(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """q, q', q'' at one time (the fast path an integrator's right-hand side calls)."""
+        if self.length == 0.0:
+            zeros = np.zeros(self.samples.shape[1])
+            return self.samples[0].copy(), zeros, zeros.copy()
+        T = self.duration
+        s, sd, sdd = _quintic_scalar(min(max(t / T, 0.0), 1.0))
+        L = self.length
+        q, d1, d2 = self._spline.at(L * s)
+        lam_d, lam_dd = L * sd / T, L * sdd / T**2
+        return q, d1 * lam_d, d2 * lam_d**2 + d1 * lam_dd
+
     def __call__(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """q, q', q'' at times t (rows)."""
         t = np.atleast_1d(np.asarray(t, dtype=float))
@@ -60,6 +72,12 @@ class JointPath:
         lam, lam_d, lam_dd = self.length * s, self.length * sd / T, self.length * sdd / T**2
         q, d1, d2 = self._spline.all(lam)
         return q, d1 * lam_d[:, None], d2 * lam_d[:, None] ** 2 + d1 * lam_dd[:, None]
+
+
+def _quintic_scalar(s: float) -> tuple[float, float, float]:
+    s2 = s * s
+    return (s2 * s * (10 - 15 * s + 6 * s2), 30 * s2 * (1 - 2 * s + s2),
+            60 * s * (1 - 3 * s + 2 * s2))
 
 
 def quintic(s: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -77,6 +95,14 @@ class PathSequence:
     @property
     def duration(self) -> float:
         return float(sum(part.duration for part in self.parts))
+
+    def at(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        start = 0.0
+        for part in self.parts[:-1]:
+            if t < start + part.duration:
+                return part.at(t - start)
+            start += part.duration
+        return self.parts[-1].at(t - start)
 
     def __call__(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         t = np.atleast_1d(np.asarray(t, dtype=float))

@@ -189,8 +189,10 @@ def replay_motion(system, motion, duration: float, p0, pd0, *, extra: float = 3.
     m = system.m
     grid = np.linspace(0.0, duration, samples + 1)
 
+    at = getattr(motion, "at", None) or (lambda t: tuple(a[0] for a in motion(np.array([t]))))
+
     def rhs(t, y):
-        q, qd, qdd = (a[0] for a in motion(np.array([t])))
+        q, qd, qdd = at(t)
         return np.concatenate([y[m:], dyn.passive_acceleration(y[:m], y[m:], q, qd, qdd)])
 
     y0 = np.concatenate([p0, pd0])

@@ -123,7 +123,7 @@ def fill_passive(problem: PlanningProblem, transcription: Transcription, path: J
     q, qd, qdd = path(times)
     if m:
         def rhs(t, y):
-            qt, qdt, qddt = (a[0] for a in path(np.array([t])))
+            qt, qdt, qddt = path.at(t)
             return np.concatenate([y[m:], dyn.passive_acceleration(y[:m], y[m:], qt, qdt,
                                                                    qddt)])
 
