@@ -78,7 +78,7 @@ class BaseSpec(Strict):
 
     type: Literal["free", "flexible", "fixed"] = "fixed"
     dofs: list[str] | None = None
-    stiffness: Any = None
+    stiffness: Any = None  # in the order `dofs` lists them; stored in coordinate order
     damping: Any = None
 
     @field_validator("dofs", mode="before")
@@ -113,15 +113,20 @@ class BaseSpec(Strict):
             if self.stiffness is None:
                 raise FieldError("is required for a flexible base", field="stiffness")
             n = len(self.dofs)
+            # matrices are given in the order the dofs are listed; coordinates are always in
+            # x, y, z, yaw, pitch, roll order: permute
+            order = [self.dofs.index(d) for d in self.ordered_dofs]
             try:
-                self.__dict__["stiffness"] = as_matrix(self.stiffness, n, definite=True)
+                K = as_matrix(self.stiffness, n, definite=True)
             except ValueError as error:
                 raise FieldError(str(error), field="stiffness") from None
             try:
-                damping = 0.0 if self.damping is None else self.damping
-                self.__dict__["damping"] = as_matrix(damping, n, definite=False)
+                D = as_matrix(0.0 if self.damping is None else self.damping, n, definite=False)
             except ValueError as error:
                 raise FieldError(str(error), field="damping") from None
+            self.__dict__["stiffness"] = K[np.ix_(order, order)]
+            self.__dict__["damping"] = D[np.ix_(order, order)]
+            self.__dict__["dofs"] = self.ordered_dofs
         return self
 
     @property
@@ -271,13 +276,6 @@ class Task(Strict):
         if isinstance(value, dict) and set(value) & {"position", "orientation"}:
             return OperationalGoal.model_validate(value)
         return value
-
-    @property
-    def free_time(self) -> bool:
-        return isinstance(self.duration, Duration)
-
-
-Weight = float
 
 
 class ReactionWeights(Strict):

@@ -69,12 +69,17 @@ def _number(text: str, option: str) -> float:
 
 def _cmd_validate(args) -> int:
     from planner.case import load_case
+    from planner.problem import build_problem
     from planner.system import build_system
 
     for path in args.cases:
         case = load_case(path)
         system = build_system(case)
-        print(f"{path}: ok ({system.name}: {system.m} passive, {system.n} active coordinates)")
+        plannable = case.task is not None and case.task.goal is not None
+        if plannable:  # the plan's part of the case, resolved as solve would
+            build_problem(case, system)
+        print(f"{path}: ok ({system.name}: {system.m} passive, {system.n} active coordinates"
+              + ("" if plannable else "; no task.goal: analysis only") + ")")
     return EXIT_OK
 
 
@@ -177,6 +182,8 @@ def _cmd_solve(args) -> int:
     case = _load_case_with_overrides(args.case, args.set)
     if args.dt is not None and args.dt <= 0:
         raise InputError("must be positive", field="--dt")
+    if args.extra < 0:
+        raise InputError("must be >= 0", field="--extra")
     plan = solve(case, refine=args.refine, quiet=args.quiet, extra=args.extra)
     out = Path(args.out) if args.out else Path("results") / case.name
     paths = write_solution(plan, out, dt=args.dt)
@@ -243,9 +250,9 @@ def _cmd_simulate(args) -> int:
     if not args.no_plots:
         from planner.plots import plot_passive_energy, plot_replay
 
-        plot_replay(plan, out / "replay.png")
+        plot_replay(plan, out / "simulate_replay.png")  # beside solve's own figures
         if system.m:
-            plot_passive_energy(plan, out / "passive_energy.png")
+            plot_passive_energy(plan, out / "simulate_passive_energy.png")
     lines.append(f"  wrote {out / 'simulation.json'}")
     print("\n".join(lines))
     return EXIT_OK if report["replay_status"] == "consistent" else EXIT_UNVERIFIED
@@ -257,6 +264,8 @@ def _cmd_compare(args) -> int:
     from planner.compare import compare, table, write
 
     case = _load_case_with_overrides(args.case, args.set)
+    if args.extra < 0:
+        raise InputError("must be >= 0", field="--extra")
     comparison = compare(case, quiet=args.quiet, extra=args.extra)
     out = Path(args.out) if args.out else Path("results") / case.name
     paths = write(comparison, out, plots=not args.no_plots)
@@ -270,6 +279,12 @@ def _cmd_compare(args) -> int:
     print(f"wrote {paths['json']}, {paths['markdown'].name}"
           + (", figures" if not args.no_plots else "")
           + (f", {paths['animation'].name}" if "animation" in paths else ""))
+    if not comparison.plan.verified:
+        from planner.errors import EXIT_UNVERIFIED
+
+        print(f"the optimized plan is {comparison.plan.status}: not a verified plan",
+              file=sys.stderr)
+        return EXIT_UNVERIFIED
     return EXIT_OK
 
 
@@ -331,7 +346,10 @@ def _control(args, plan, path) -> int:
         x0 = system.full_configuration(replay.p[-1], plan.knots("q")[-1])
         v0 = system.full_configuration(replay.pd[-1], np.zeros(system.n))
         p_eq = replay.p_equilibrium
-    duration = args.extra if args.extra > 0 else 3.0
+    if args.extra <= 0:
+        raise InputError("must be > 0 with --controller (the controller runs that long)",
+                         field="--extra")
+    duration = args.extra
     common = dict(p_eq=p_eq, torque_limit=problem.torque_limit,
                   velocity_gain=args.velocity_gain)
     runs = {"held still": simulate_control(system, x0, v0, duration, hold=True, **common),
@@ -375,6 +393,9 @@ def _cmd_map(args) -> int:
 
     case = load_case(args.case)
     system = build_system(case)
+    if system.m == 0:
+        raise InputError("the system has no passive coordinates: nothing couples",
+                         file=case.label, field="model")
     for name in args.joints:
         if name not in system.active:
             raise InputError(f"'{name}' is not an active joint (active: "
@@ -388,7 +409,11 @@ def _cmd_map(args) -> int:
     maps = coupling_maps(system, q0, p0, tuple(args.joints), grid=args.grid)
     out = Path(args.out) if args.out else Path("results") / case.name
     npz = maps.save(out / "maps.npz")
-    paths = [] if args.no_plots else plot_maps(maps, system.name, out)
+    from planner.results import units_of
+
+    units = units_of(system)
+    paths = [] if args.no_plots else plot_maps(maps, system.name, out,
+                                               tuple(units[j] for j in args.joints))
     failing = int(np.sum(~maps.range_condition))
     print(f"{system.name}: maps over {args.grid} x {args.grid} of {args.joints[0]}, "
           f"{args.joints[1]} in {maps.time_s:.2f} s; range condition (35) fails at "

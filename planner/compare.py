@@ -194,7 +194,8 @@ def table(comparison: Comparison, markdown: bool = False) -> str:
     law = motions["reactionless"].info["law"]
     notes = [f"reactionless law ({law['null_space']} null space): "
              + ("reaches the goal" if law["reached"] else
-                f"stalls {law['remaining']:.3g} short ({100 * law['progress']:.1f}% of the way),"
+                f"stalls {law['remaining']:.3g} short "
+                f"({max(0.0, 100 * law['progress']):.1f}% of the way),"
                 " then straight to the goal"),
              f"optimized plan: {comparison.plan.status}, replay deviation "
              f"{comparison.plan.metrics['replay_deviation']:.2e}"]

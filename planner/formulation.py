@@ -136,14 +136,6 @@ def pinv(A: np.ndarray, rtol: float = RANK_RTOL) -> np.ndarray:
     return np.linalg.pinv(A, rcond=rtol)
 
 
-def rank(A: np.ndarray, rtol: float = RANK_RTOL) -> int:
-    A = np.atleast_2d(np.asarray(A, dtype=float))
-    if A.size == 0:
-        return 0
-    s = np.linalg.svd(A, compute_uv=False)
-    return int(np.sum(s > rtol * s.max())) if s.size and s.max() > 0 else 0
-
-
 @dataclass(frozen=True)
 class NullSpace:
     """A null space: projector E - A^+ A, an orthonormal basis (n x k columns), k."""
@@ -184,9 +176,7 @@ def attitude_coupling(system, H_p: np.ndarray, H_pq: np.ndarray) -> np.ndarray |
     Defined for free bases with rotation dofs whose passive coordinates are all base dofs;
     None otherwise (a flexible base does not conserve momentum).
     """
-    if not system.has_free_base or not system.base_rotation_dofs:
-        return None
-    if system.m != len(system.base_dofs):
+    if not system.attitude_null_space_defined:
         return None
     rows = [system.passive_position(f"base_{d}") for d in system.base_rotation_dofs]
     return np.linalg.solve(H_p, H_pq)[rows]

@@ -61,6 +61,9 @@ def dopri5(f: Callable[[float, np.ndarray], np.ndarray], t0: float, y0, t1: floa
     y = np.array(y0, dtype=float)
     t = float(t0)
     span = float(t1) - t
+    if span <= 0.0:  # nothing to integrate: a constant "solution"
+        zero = np.zeros_like(y)
+        return Solution([t, t + 1.0], [np.array([y, zero, zero, zero, zero])])
     k1 = np.asarray(f(t, y), dtype=float)
     scale = atol + rtol * np.abs(y)
     d0, d1 = _rms(y / scale), _rms(k1 / scale)

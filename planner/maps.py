@@ -1,8 +1,8 @@
 """``planner map``: coupling and compensability over a grid of two joints.
 
 Over a grid of two active joints (the others at the case's start configuration, the passive
-coordinates at their start) this evaluates, vectorized (``Function.map`` over the grid, then
-batched numpy linear algebra):
+coordinates as given, zero from the CLI: the undeflected, unmoved base) this evaluates,
+vectorized (``Function.map`` over the grid, then batched numpy linear algebra):
 
 - the dynamic-coupling index (38), ``1 / prod sv(H_p^-1 H_pq)``;
 - the compensability index (36), ``1 / prod sv(J_m^+ J_e)`` on the selected components, and
@@ -114,7 +114,9 @@ def coupling_maps(system, q0: np.ndarray, p0: np.ndarray, joints: tuple[str, str
         time_s=time.perf_counter() - start)
 
 
-def plot_maps(maps: CouplingMaps, system_name: str, out_dir: str | Path) -> list[Path]:
+def plot_maps(maps: CouplingMaps, system_name: str, out_dir: str | Path,
+              units: tuple[str, str] | None = None) -> list[Path]:
+    """Heat maps; axes in degrees (revolute) or metres (``units`` "m": prismatic)."""
     from matplotlib.colors import LogNorm
 
     from planner.plots import _finish, _pyplot
@@ -122,7 +124,9 @@ def plot_maps(maps: CouplingMaps, system_name: str, out_dir: str | Path) -> list
     plt = _pyplot()
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    degrees = [np.degrees(a) for a in maps.axes]
+    prismatic = [unit == "m" for unit in units] if units else [False, False]
+    degrees = [a if linear else np.degrees(a) for a, linear in zip(maps.axes, prismatic,
+                                                                    strict=True)]
     extent = [degrees[0][0], degrees[0][-1], degrees[1][0], degrees[1][-1]]
     panels = [
         ("coupling_index", "dynamic-coupling index (38)", maps.coupling_index, True),
@@ -146,8 +150,8 @@ def plot_maps(maps: CouplingMaps, system_name: str, out_dir: str | Path) -> list
         if name == "compensability_index" and not np.all(maps.range_condition):
             ax.contourf(degrees[0], degrees[1], (~maps.range_condition).T.astype(float),
                         levels=[0.5, 1.5], hatches=["//"], colors="none")
-        ax.set_xlabel(f"{maps.joints[0]} [deg]")
-        ax.set_ylabel(f"{maps.joints[1]} [deg]")
+        ax.set_xlabel(f"{maps.joints[0]} [{'m' if prismatic[0] else 'deg'}]")
+        ax.set_ylabel(f"{maps.joints[1]} [{'m' if prismatic[1] else 'deg'}]")
         ax.set_title(f"{system_name}: {title}", fontsize=9)
         paths.append(_finish(fig, out / f"map_{name}.png"))
     return paths

@@ -22,6 +22,7 @@ the whole graph. ``derivatives="casadi"`` lets CasADi differentiate the expanded
 from __future__ import annotations
 
 import os
+import sys
 import time
 from dataclasses import dataclass
 from typing import Any
@@ -30,6 +31,7 @@ import casadi as ca
 import numpy as np
 
 from planner import objectives
+from planner.errors import InputError
 from planner.problem import PlanningProblem
 from planner.transcription import Trajectory, Transcription
 
@@ -114,6 +116,7 @@ class CollocationNLP:
         N, K = transcription.intervals, transcription.points
         self.derivatives = "casadi" if problem.free_time else derivatives
         self.compile = compile
+        self.quiet = quiet
         self.compiled = False
         lift_wrench = bool(weights.reaction_force or weights.reaction_moment)
         self.uses_equilibrium = bool(weights.residual_vibration and problem.gravity_acts)
@@ -221,7 +224,17 @@ class CollocationNLP:
             options.update(self._structured(quadratic, point_rows, u, end))
         else:
             options["expand"] = True
-        self.solver = ca.nlpsol("planner", "ipopt", nlp, options)
+        try:
+            self.solver = ca.nlpsol("planner", "ipopt", nlp, options)
+        except RuntimeError as error:
+            if not ipopt:
+                raise
+            user = {f"ipopt.{k}" for k in ipopt}
+            ca.nlpsol("check", "ipopt", nlp, {k: v for k, v in options.items()
+                                              if k not in user})  # fine without them?
+            detail = str(error).strip().splitlines()[-1]
+            raise InputError(f"IPOPT rejected the options: {detail}",
+                             file=problem.case.label, field="solver.ipopt") from None
         self.build_time = time.perf_counter() - start
 
     # -- structured derivatives ----------------------------------------------------------------
@@ -289,13 +302,29 @@ class CollocationNLP:
         then cached on disk)."""
         from planner import codegen
 
-        if self.compile is False or self.compile == "never" or not codegen.compiler_available():
+        if self.compile is False:
+            return list(functions)
+        if not codegen.compiler_available():
+            if self.compile is True:
+                raise InputError("no C compiler found (install gcc, or set CC)",
+                                 file=self.problem.case.label, field="solver.compile")
             return list(functions)
         large = sum(f.n_instructions() for f in functions) > COMPILE_ABOVE
-        if self.compile == "auto" and not (large or all(map(codegen.is_cached, functions))):
+        cached = all(map(codegen.is_cached, functions))
+        if self.compile == "auto" and not (large or cached):
+            return list(functions)
+        if not cached and not self.quiet:
+            print(f"planner: compiling the per-point derivatives of {self.system.name} with "
+                  f"{codegen.compiler()} (once; cached in {codegen.cache_dir()})",
+                  file=sys.stderr, flush=True)
+        try:
+            compiled = codegen.compiled_many(list(functions))
+        except (RuntimeError, OSError) as error:
+            print(f"planner: compiling failed ({str(error).splitlines()[0]}); using the "
+                  "interpreted functions", file=sys.stderr)
             return list(functions)
         self.compiled = True
-        return codegen.compiled_many(list(functions))
+        return compiled
 
     def _lifted_jacobian(self) -> ca.DM:
         """The constant -I of the point rows ``tau(z_j) - tau_j`` (and wrench) in the lifted

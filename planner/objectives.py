@@ -74,13 +74,18 @@ def terminal(problem: PlanningProblem, uses_equilibrium: bool) -> Terminal:
             lower += [-goal.tolerance] * error.shape[0]
             upper += [goal.tolerance] * error.shape[0]
         if goal.rotation is not None:
-            # sin(angle) * axis of R_goal^T R (goal frame): smooth, zero at the goal
-            Re = ca.mtimes(ca.DM(goal.rotation).T, rotation)
+            # sin(angle) * axis of R R_goal^T: the orientation error in world axes, the axes of
+            # the Jacobians' angular rows that the components select; smooth, zero at the goal
+            Re = ca.mtimes(rotation, ca.DM(goal.rotation).T)
             vee = 0.5 * ca.vertcat(Re[2, 1] - Re[1, 2], Re[0, 2] - Re[2, 0], Re[1, 0] - Re[0, 1])
             error = vee[goal.rotation_rows]
-            constraints += [error, ca.trace(Re)]  # trace >= 1: within 90 degrees, no flip
-            lower += [-goal.tolerance] * error.shape[0] + [1.0]
-            upper += [goal.tolerance] * error.shape[0] + [3.0]
+            constraints.append(error)
+            lower += [-goal.tolerance] * error.shape[0]
+            upper += [goal.tolerance] * error.shape[0]
+            if len(goal.rotation_rows) == 3:  # trace >= 1: within 90 degrees, not the flip
+                constraints.append(ca.trace(Re))
+                lower.append(1.0)
+                upper.append(3.0)
     if uses_equilibrium:
         constraints.append(pf.equilibrium(p_eq, q_N))
         lower += [0.0] * m

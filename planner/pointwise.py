@@ -22,7 +22,6 @@ class PointFunctions:
         m, n = system.m, system.n
         self.nv = m + n
         self.z = ca.SX.sym("z", 3 * self.nv)
-        self.w = ca.SX.sym("w", 3 + m)
         zs = ca.vertsplit(self.z, [0, m, m + n, 2 * m + n, 2 * m + 2 * n, 3 * m + 2 * n,
                                    3 * (m + n)])
         self.p, self.q, self.pd, self.qd, self.pdd, self.qdd = zs
@@ -66,26 +65,6 @@ class PointFunctions:
         if key not in self._functions:
             self._functions[key] = build()
         return self._functions[key]
-
-    @cached_property
-    def point(self) -> ca.Function:
-        eq = self.system.equations
-        m = self.system.m
-        args = (self.p, self.q, self.pd, self.qd, self.pdd, self.qdd)
-        tau_p, tau_q = eq.inverse_dynamics(*args)
-        F_p = eq.passive_force(self.p, self.pd)
-        wrench = eq.base_wrench(*args)
-        w = self.w
-        cost = (w[0] * ca.sumsqr(wrench[:3]) + w[1] * ca.sumsqr(wrench[3:])
-                + ca.dot(w[2:2 + m], self.pd**2) + w[2 + m] * ca.sumsqr(tau_q))
-        return ca.Function("point", [self.z, self.w], [tau_p - F_p, tau_q, cost],
-                           ["z", "w"], ["residual", "tau", "cost"])
-
-    @cached_property
-    def wrench(self) -> ca.Function:
-        eq = self.system.equations
-        wrench = eq.base_wrench(self.p, self.q, self.pd, self.qd, self.pdd, self.qdd)
-        return ca.Function("wrench", [self.z], [wrench], ["z"], ["wrench"])
 
     @cached_property
     def residual_energy(self) -> ca.Function:

@@ -169,10 +169,11 @@ def build_problem(case: Case, system: PartitionedSystem) -> PlanningProblem:
         p_start, pd_start = static_equilibrium(system, q_start), np.zeros(system.m)
     else:
         ps = task.passive_start
+        # a map may name some coordinates only: the others start at zero
         p_start = np.zeros(system.m) if ps is None or ps.p is None else resolve_coordinates(
-            ps.p, system.passive, file=file, field="task.passive_start.p")
+            ps.p, system.passive, file=file, field="task.passive_start.p", default=0.0)
         pd_start = np.zeros(system.m) if ps is None or ps.pd is None else resolve_coordinates(
-            ps.pd, system.passive, file=file, field="task.passive_start.pd")
+            ps.pd, system.passive, file=file, field="task.passive_start.pd", default=0.0)
     p_goal = None if task.passive_goal is None else resolve_coordinates(
         task.passive_goal.p, system.passive, file=file, field="task.passive_goal.p")
 
@@ -188,6 +189,14 @@ def build_problem(case: Case, system: PartitionedSystem) -> PlanningProblem:
     velocity = _limit_vector(case.limits.velocity, limits["velocity"], system.active,
                              file=file, field="limits.velocity", kind="velocity")
     weights = _weights(case, system, free_time=bounds[0] != bounds[1])
+    if case.warm_start.null_space == "attitude" and not system.attitude_null_space_defined:
+        raise InputError("the attitude-only null space needs a free base with rotation dofs "
+                         "and no other passive coordinates", file=file,
+                         field="warm_start.null_space")
+    if task.rest == "acceleration" and case.transcription.method == "trapezoidal":
+        raise InputError("rest: acceleration needs the hermite-simpson transcription (the "
+                         "trapezoidal interpolant does not use the knot accelerations)",
+                         file=file, field="task.rest")
     problem = PlanningProblem(
         system=system, case=case, q_start=q_start, q_goal=q_goal, task_goal=task_goal,
         p_start=p_start, pd_start=pd_start, p_goal=p_goal, duration=duration,

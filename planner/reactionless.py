@@ -135,8 +135,7 @@ class ReactionlessPath:
 
 
 def default_null_space(system) -> str:
-    return "attitude" if system.has_free_base and system.base_rotation_dofs and \
-        system.m == len(system.base_dofs) else "full"
+    return "attitude" if system.attitude_null_space_defined else "full"
 
 
 def null_space_projector(system, dyn: NumericDynamics, p: np.ndarray, q: np.ndarray,
@@ -155,7 +154,7 @@ def reactionless_path(system, q_start, q_goal, p_start, duration: float, *,
                       rtol: float = 1e-10) -> ReactionlessPath:
     """Integrate (30) toward the goal; finish straight if it stalls (see the module docstring)."""
     kind = null_space or default_null_space(system)
-    if kind == "attitude" and default_null_space(system) != "attitude":
+    if kind == "attitude" and not system.attitude_null_space_defined:
         raise ValueError("the attitude-only null space needs a free base with rotation dofs")
     dyn = NumericDynamics(system)
     q_start, q_goal = np.asarray(q_start, float), np.asarray(q_goal, float)

@@ -21,7 +21,7 @@ import numpy as np
 from planner.jsonio import dumps
 
 
-def _units(system) -> dict[str, str]:
+def units_of(system) -> dict[str, str]:
     """Position unit of every coordinate: m for prismatic joints and base translations."""
     units = {}
     for name in system.passive + system.active:
@@ -80,7 +80,7 @@ def solution_dict(plan, out_dir: Path) -> dict[str, Any]:
         "replay_time_s": plan.replay_time_s,
         "active_joints": system.active,
         "passive_coordinates": system.passive,
-        "units": _units(system),
+        "units": units_of(system),
         "transcription": {"method": plan.transcription.name,
                           "intervals": plan.transcription.intervals},
         "warm_start": {k: v for k, v in plan.warm_start.items() if k != "time_s"},
@@ -110,7 +110,7 @@ def write_solution(plan, out_dir: str | Path, dt: float | None = None) -> dict[s
 
 def write_trajectory_csv(plan, path: Path, dt: float | None = None) -> None:
     system = plan.system
-    units = _units(system)
+    units = units_of(system)
     grid = plan.trajectory.t if dt is None else np.arange(0.0, plan.duration + 0.5 * dt, dt)
     grid = grid[grid <= plan.duration + 1e-12]
     columns = [("t [s]", grid)]
@@ -143,8 +143,23 @@ def read_solution(path: str | Path) -> dict[str, Any]:
     except json.JSONDecodeError as error:
         raise InputError(f"not valid JSON ({error.msg} at line {error.lineno})",
                          file=str(path)) from None
-    for key in ("case", "t", "q", "qd", "qdd", "p", "pd", "pdd", "tau", "transcription"):
+    required = ("case", "status", "iterations", "build_time_s", "solve_time_s", "t", "q", "qd",
+                "qdd", "p", "pd", "pdd", "tau", "transcription")
+    if not isinstance(data, dict):
+        raise InputError("not a planner solution file", file=str(path))
+    for key in required:
         if key not in data:
             raise InputError("is missing: not a planner solution file", file=str(path),
                              field=key)
+    from planner.transcription import SCHEMES
+
+    spec = data["transcription"]
+    if not isinstance(spec, dict) or spec.get("method") not in SCHEMES or \
+            not isinstance(spec.get("intervals"), int):
+        raise InputError("needs a known method and an integer number of intervals",
+                         file=str(path), field="transcription")
+    if not isinstance(data["case"], dict) or "model" not in data["case"]:
+        raise InputError("is not a resolved case", file=str(path), field="case")
+    if data["transcription"]["method"] == "hermite-simpson" and not data.get("midpoints"):
+        raise InputError("is missing (Hermite-Simpson)", file=str(path), field="midpoints")
     return data

@@ -47,19 +47,31 @@ class NumericDynamics:
         return x, v, a
 
     def mass_matrix(self, x: np.ndarray) -> np.ndarray:
-        M = pin.crba(self.model, self.data, x)  # Pinocchio >= 3: both triangles filled
-        return M if M[-1, 0] == M[0, -1] else np.triu(M) + np.triu(M, 1).T
+        """The joint-space inertia matrix, symmetric (Pinocchio may fill one triangle)."""
+        M = pin.crba(self.model, self.data, x)
+        return np.triu(M) + np.triu(M, 1).T
 
     def passive_acceleration(self, p, pd, q, qd, qdd) -> np.ndarray:
         """p'' from the passive rows of (1), given the active motion:
         H_p p'' = F_p - (H_pq q'' + c_p), the bracket being the RNEA at p'' = 0."""
         x, v, a = self._state(p, q, pd, qd, None, qdd)
         coupled = pin.rnea(self.model, self.data, x, v, a)[self.P]
-        H_p = pin.crba(self.model, self.data, x)[self._PP]
+        H_p = self.mass_matrix(x)[self._PP]
         F_p = -self._D @ pd - self._K @ p
         if len(F_p) == 1:
             return (F_p - coupled) / H_p[0]
         return np.linalg.solve(H_p, F_p - coupled)
+
+    def passive_ode(self, active_at):
+        """The passive rows of (1) as y' = f(t, y), y = [p; p'], under the active motion
+        ``active_at(t) -> (q, q', q'')``."""
+        m = self.system.m
+
+        def rhs(t, y):
+            q, qd, qdd = active_at(t)
+            return np.concatenate([y[m:], self.passive_acceleration(y[:m], y[m:], q, qd, qdd)])
+
+        return rhs
 
     def torques_and_wrench(self, p, q, pd, qd, pdd, qdd) -> tuple[np.ndarray, np.ndarray]:
         """Active joint torques (rows of (1)) and the wrench the arm exerts on the base body."""
@@ -148,12 +160,7 @@ def replay(system, transcription, traj_active, p0, pd0, *, plan_p=None, plan_mid
         grid = np.linspace(t0, t1, samples_per_interval + 1)
         if m:
             active = Polynomial(transcription.position_polynomial(traj_active, k))
-
-            def rhs(t, y, active=active, t0=t0):
-                q, qd, qdd = active(t - t0)
-                return np.concatenate([y[m:], dyn.passive_acceleration(y[:m], y[m:], q, qd,
-                                                                       qdd)])
-
+            rhs = dyn.passive_ode(lambda t, active=active, t0=t0: active(t - t0))
             sol = dopri5(rhs, t0, y, t1, rtol=RTOL, atol=ATOL)
             ys = sol(grid)
             mid_y.append(sol(0.5 * (t0 + t1))[0])
@@ -190,11 +197,7 @@ def replay_motion(system, motion, duration: float, p0, pd0, *, extra: float = 3.
     grid = np.linspace(0.0, duration, samples + 1)
 
     at = getattr(motion, "at", None) or (lambda t: tuple(a[0] for a in motion(np.array([t]))))
-
-    def rhs(t, y):
-        q, qd, qdd = at(t)
-        return np.concatenate([y[m:], dyn.passive_acceleration(y[:m], y[m:], q, qd, qdd)])
-
+    rhs = dyn.passive_ode(at)
     y0 = np.concatenate([p0, pd0])
     ys = dopri5(rhs, 0.0, y0, duration, rtol=RTOL, atol=ATOL)(grid) if m else \
         np.zeros((len(grid), 0))
@@ -233,12 +236,10 @@ def _hold(dyn, result: Replay, q_final, extra: float, dt: float) -> None:
     result.p_equilibrium = p_eq
     result.residual_energy = dyn.passive_energy(p_T, pd_T, q_final, p_eq)
     zero = np.zeros(system.n)
-    times = np.arange(0.0, extra + 0.5 * dt, dt) if extra > 0 else np.zeros(1)
+    times = np.linspace(0.0, extra, max(2, round(extra / dt) + 1)) if extra > 0 else \
+        np.zeros(1)
 
-    def rhs(t, y):
-        return np.concatenate([y[m:], dyn.passive_acceleration(y[:m], y[m:], q_final, zero,
-                                                               zero)])
-
+    rhs = dyn.passive_ode(lambda t: (q_final, zero, zero))
     if extra > 0:
         y = dopri5(rhs, 0.0, np.concatenate([p_T, pd_T]), times[-1], rtol=HOLD_RTOL,
                    atol=HOLD_ATOL)(times)

@@ -79,13 +79,13 @@ def goal_configuration(problem: PlanningProblem) -> np.ndarray:
     return q
 
 
-def warm_start(problem: PlanningProblem, transcription: Transcription, spec):
+def warm_start(problem: PlanningProblem, transcription: Transcription, spec, q_goal=None):
     """The initial guess of ``spec.kind``: (trajectory, torques and base wrenches at the
     collocation points) or None, and a description of what it was."""
     info: dict[str, Any] = {"kind": spec.kind}
     if spec.kind == "none":
         return None, info
-    q_goal = goal_configuration(problem)
+    q_goal = goal_configuration(problem) if q_goal is None else q_goal
     T = problem.duration
     system = problem.system
     if spec.kind == "linear":
@@ -122,11 +122,7 @@ def fill_passive(problem: PlanningProblem, transcription: Transcription, path: J
     times = transcription.point_times(T)
     q, qd, qdd = path(times)
     if m:
-        def rhs(t, y):
-            qt, qdt, qddt = path.at(t)
-            return np.concatenate([y[m:], dyn.passive_acceleration(y[:m], y[m:], qt, qdt,
-                                                                   qddt)])
-
+        rhs = dyn.passive_ode(path.at)
         # a guess, not a replay: loose tolerances
         y0 = np.concatenate([problem.p_start, problem.pd_start])
         try:
@@ -251,7 +247,7 @@ def _goal_error(problem: PlanningProblem, plan_q_T: np.ndarray, p_T: np.ndarray)
     if goal.position is not None:
         errors.append(np.abs(oMf.translation - goal.position)[goal.position_rows])
     if goal.rotation is not None:
-        errors.append(np.abs(pin.log3(goal.rotation.T @ oMf.rotation))[goal.rotation_rows])
+        errors.append(np.abs(pin.log3(oMf.rotation @ goal.rotation.T))[goal.rotation_rows])
     return float(np.concatenate(errors).max())
 
 
@@ -311,12 +307,12 @@ def initial_guess(nlp: CollocationNLP, spec) -> dict:
     """The warm start as a decision vector (``w``, None for IPOPT's default) and its record."""
     problem = nlp.problem
     start = time.perf_counter()
-    guess, info = warm_start(problem, nlp.transcription, spec)
+    q_goal = goal_configuration(problem) if spec.kind != "none" else None
+    guess, info = warm_start(problem, nlp.transcription, spec, q_goal)
     if guess is None:
         return {"w": None, **info, "time_s": time.perf_counter() - start}
     traj, tau, wrench = guess
-    p_eq = static_equilibrium(problem.system, goal_configuration(problem)) \
-        if nlp.layout.equilibrium else None
+    p_eq = static_equilibrium(problem.system, q_goal) if nlp.layout.equilibrium else None
     w = nlp.guess_from(traj, tau, wrench if nlp.layout.n_wrench else None, problem.duration,
                        p_eq)
     return {"w": w, **info, "time_s": time.perf_counter() - start}
@@ -346,10 +342,6 @@ def solve(case: Case | str, *, refine: bool = False, quiet: bool = False,
         case = load_case(case)
     system = build_system(case)
     problem = build_problem(case, system)
-    if case.warm_start.null_space == "attitude" and not (
-            system.has_free_base and system.base_rotation_dofs):
-        raise InputError("the attitude-only null space needs a free base with rotation dofs",
-                         file=case.label, field="warm_start.null_space")
     return solve_problem(problem, refine=refine, quiet=quiet, extra=extra)
 
 

@@ -80,6 +80,14 @@ class PartitionedSystem:
         return self.base_type == "free" and bool(self.base_dofs)
 
     @property
+    def attitude_null_space_defined(self) -> bool:
+        """Whether the attitude-only reaction null space applies: a free base with rotation
+        dofs, and no passive coordinates but the base's (zero momentum of the base
+        coordinates is what eliminates its translation)."""
+        return self.has_free_base and bool(self.base_rotation_dofs) and \
+            self.m == len(self.base_dofs)
+
+    @property
     def base_rotation_dofs(self) -> list[str]:
         return [d for d in self.base_dofs if d in ("yaw", "pitch", "roll")]
 

@@ -162,3 +162,30 @@ def test_python_api_mirrors_the_file():
     assert case.model.end_effector.frame == "tip"
     assert build_system(case).passive == ["base_yaw"]
     assert case.objective.weights() == {"base_reaction": 1.0, "effort": 1e-3}
+
+
+def test_base_matrices_follow_the_coordinate_order(tmp_path):
+    """Stiffness and damping are given in the order the dofs are listed; coordinates are
+    always x, y, z, yaw, pitch, roll: the matrices are permuted with them."""
+    path = _write(tmp_path, yaml.safe_dump({"model": {
+        "urdf": PLANAR, "base": {"type": "flexible", "dofs": ["yaw", "x"],
+                                 "stiffness": [100.0, 5000.0], "damping": [[1.0, 0.2],
+                                                                         [0.2, 3.0]]}}}))
+    system = build_system(load_case(path))
+    assert system.passive == ["base_x", "base_yaw"]
+    np.testing.assert_array_equal(system.stiffness, np.diag([5000.0, 100.0]))
+    np.testing.assert_array_equal(system.damping, [[3.0, 0.2], [0.2, 1.0]])
+
+
+def test_validate_checks_the_plan_too(tmp_path, capsys):
+    from planner.cli import main
+
+    path = _write(tmp_path, yaml.safe_dump({
+        "model": {"urdf": FLEX}, "task": {"start": [0.0, 0.0], "goal": [5.0, 0.0]}}))
+    assert main(["validate", str(path)]) == 2
+    assert "task.goal" in capsys.readouterr().err
+    path = _write(tmp_path, yaml.safe_dump({
+        "model": {"urdf": FLEX}, "task": {"start": [0.0, 0.0], "goal": [0.5, 0.0]},
+        "objective": {"time": 1.0}}), name="time.yaml")
+    assert main(["validate", str(path)]) == 2
+    assert "objective.time" in capsys.readouterr().err

@@ -10,7 +10,7 @@ from support import PROBLEMS
 
 from planner.case import load_case
 from planner.cli import main
-from planner.compare import MOTIONS, compare, limit_violations, table
+from planner.compare import MOTIONS, _violation_text, compare, limit_violations, table
 from planner.integrate import dopri5
 from planner.reactionless import null_space_projector
 from planner.simulate import NumericDynamics
@@ -93,13 +93,15 @@ def test_limit_violations_are_reported_not_hidden(reactionless_comparison):
     v = limit_violations(problem, fine)
     assert v["any"] and v["torque"]["excess"] == pytest.approx(0.5 * problem.torque_limit[0])
     assert v["torque"]["joint"] == "joint1"
-    assert "torque +" in table(c) or "none" in table(c)
+    assert _violation_text(v) == f"torque +{0.5 * problem.torque_limit[0]:.2g} (joint1)"
+    assert "limit violations" in table(c) and _violation_text(
+        limit_violations(problem, c.motions["baseline"].replay.fine)) == "none"
 
 
 def test_free_floating_attitude_comparison():
-    """The paper's m = 3 case on the spatial arm: the attitude-only law reaches the goal and
-    the optimized plan keeps the satellite's attitude as well, both far better than the
-    baseline (replayed)."""
+    """The paper's m = 3 case on the spatial arm: the attitude-only law (which gets within
+    2e-4 rad of this reachable goal, then finishes straight) and the optimized plan keep the
+    satellite's attitude far better than the baseline (replayed)."""
     c = compare(load_case(PROBLEMS / "free_floating/spatial_7dof_attitude.yaml"))
     law, plan, base = (c.motions[k].metrics for k in ("reactionless", "optimized", "baseline"))
     assert c.motions["reactionless"].info["law"]["null_space"] == "attitude"

@@ -60,7 +60,9 @@ def test_simulate_replays_a_written_solution(solved, capsys):
     report = json.loads((out / "simulation.json").read_text())
     assert report["replay_status"] == "consistent"
     assert report["metrics"]["replay_deviation"] < 1e-4
-    assert report["torque_driven"]["passive_deviation"] >= 0
+    # the plan's own torques, open loop through pin.aba, stay close to the planned motion
+    assert report["torque_driven"]["active_deviation"] < 1e-2
+    assert report["torque_driven"]["passive_deviation"] < 1e-3
     assert report["residual_vibration"]["hold"]["t"][-1] == pytest.approx(3.0)
 
 

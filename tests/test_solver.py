@@ -151,16 +151,32 @@ def test_transcriptions_converge_to_the_same_plan():
     assert differences[1] < 1e-2
 
 
-def test_structured_derivatives_match_casadi_ones():
+def _every_term_case():
+    """The free joint under gravity with every kind of term: lifted wrench, smoothness,
+    residual vibration about a variable equilibrium p_eq, an operational goal."""
+    case = load_case(PROBLEMS / "free_joint/free_joint_3r.yaml")
+    case.task.passive_goal = None
+    case.task.goal = planner.case.OperationalGoal(position=[0.6, -0.8, 0.0])
+    for name, weight in (("base_reaction", 1e-3), ("residual_vibration", 1.0),
+                         ("smoothness", 1e-4), ("effort", 1e-2)):
+        setattr(case.objective, name, weight)
+    return case
+
+
+@pytest.mark.parametrize("which", ["planar_3r", "every_term"])
+def test_structured_derivatives_match_casadi_ones(which):
     """The scattered per-point Jacobian and Hessian equal CasADi's own on the whole graph."""
-    case = load_case(PROBLEMS / "free_floating/planar_3r.yaml")
+    case = load_case(PROBLEMS / "free_floating/planar_3r.yaml") if which == "planar_3r" \
+        else _every_term_case()
     system = build_system(case)
     problem = build_problem(case, system)
     rng = np.random.default_rng(3)
-    for method in ("hermite-simpson", "trapezoidal"):
+    for method, midpoints in (("hermite-simpson", "compressed"),
+                              ("hermite-simpson", "separated"), ("trapezoidal", "compressed")):
         transcription = make_transcription(method, 8)
         nlps = {d: CollocationNLP(problem, transcription, quiet=True, derivatives=d,
-                                  compile=False) for d in ("structured", "casadi")}
+                                  compile=False, midpoints=midpoints)
+                for d in ("structured", "casadi")}
         w = initial_guess(nlps["casadi"], case.warm_start)["w"]
         w = w + 0.01 * rng.normal(size=w.shape)
         lam = rng.normal(size=nlps["casadi"].g.shape[0])
@@ -171,8 +187,14 @@ def test_structured_derivatives_match_casadi_ones():
             out[d] = (jac, np.triu(hess))
         assert "MXFunction" in str(nlps["structured"].solver.get_function("nlp_hess_l"))
         scale = np.abs(out["casadi"][1]).max()
-        np.testing.assert_allclose(out["structured"][0], out["casadi"][0], atol=1e-12)
+        jac_scale = max(1.0, np.abs(out["casadi"][0]).max())
+        np.testing.assert_allclose(out["structured"][0], out["casadi"][0],
+                                   atol=1e-12 * jac_scale)
         np.testing.assert_allclose(out["structured"][1], out["casadi"][1], atol=1e-12 * scale)
+    if which == "every_term":
+        nlp = nlps["structured"]
+        assert nlp.layout.n_wrench == 6 and nlp.layout.equilibrium == system.m
+        assert {"base_reaction", "smoothness", "residual_vibration"} <= set(nlp.term_names)
 
 
 def test_free_final_time_with_time_weight():

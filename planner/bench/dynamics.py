@@ -121,9 +121,9 @@ def _markdown(rows: list[dict], states: int, compile: bool) -> str:
         f"Evaluation of H (all blocks) and c over a batch of {states} random states; best of 5.",
         "**build** = Pinocchio model -> CasADi SX functions of H and c and their `map` "
         "(no compile); **map** = the interpreted `Function.map`; **compiled** = the same map "
-        "compiled with the system C compiler (`-O2`; the compile time, paid once and then "
-        "cached on disk, is the **compile** column); **pinocchio** = numeric `crba` + `rnea` "
-        "called once per state from Python.",
+        "compiled with the system C compiler (`-O1 -fno-tree-dominator-opts`; the compile "
+        "time, paid once and then cached on disk, is the **compile** column); **pinocchio** = "
+        "numeric `crba` + `rnea` called once per state from Python.",
         "",
         "| model | nv | SX instructions | build [s] | map [us/state] | compile [s] "
         "| compiled [us/state] | pinocchio [us/state] | compiled vs pinocchio |",

@@ -117,7 +117,3 @@ def motion_cross_motion(a: Motion, b: Motion) -> Motion:
 def motion_cross_force(a: Motion, f: Force) -> Force:
     """Dual cross product a x* f."""
     return ca.cross(a[1], f[0]), ca.cross(a[1], f[1]) + ca.cross(a[0], f[0])
-
-
-def zero3() -> ca.SX:
-    return ca.SX.zeros(3, 1)
