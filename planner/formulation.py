@@ -188,14 +188,19 @@ def attitude_reaction_null_space(system, H_p, H_pq, rtol: float = RANK_RTOL) -> 
     return None if A is None else null_space(A, rtol)
 
 
+def inverse_product(singular_values: np.ndarray) -> np.ndarray:
+    """1 / prod over the last axis (batched); inf where a singular value is zero."""
+    product = np.prod(np.asarray(singular_values, dtype=float), axis=-1)
+    safe = np.where(product > 0, product, 1.0)
+    return np.where(product > 0, 1.0 / safe, np.inf)
+
+
 def product_index(A: np.ndarray) -> float:
     """1 / prod(singular values of A) over its smaller dimension; inf when one is zero."""
     A = np.atleast_2d(np.asarray(A, dtype=float))
     if A.size == 0:
         return float("inf")
-    s = np.linalg.svd(A, compute_uv=False)
-    product = float(np.prod(s))
-    return float("inf") if product == 0.0 else 1.0 / product
+    return float(inverse_product(np.linalg.svd(A, compute_uv=False)))
 
 
 @dataclass(frozen=True)

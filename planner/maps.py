@@ -20,7 +20,7 @@ from pathlib import Path
 import casadi as ca
 import numpy as np
 
-from planner.formulation import RANGE_RTOL, RANK_RTOL
+from planner.formulation import RANGE_RTOL, RANK_RTOL, inverse_product
 
 
 @dataclass
@@ -45,12 +45,6 @@ class CouplingMaps:
                  null_space_dimension=self.null_space_dimension,
                  jacobian_min_singular_value=self.jacobian_min_singular_value)
         return path
-
-
-def _inverse_product(singular_values: np.ndarray) -> np.ndarray:
-    product = np.prod(singular_values, axis=-1)
-    with np.errstate(divide="ignore"):
-        return np.where(product > 0, 1.0 / np.where(product > 0, product, 1.0), np.inf)
 
 
 def _grid_function(system) -> ca.Function:
@@ -92,12 +86,12 @@ def coupling_maps(system, q0: np.ndarray, p0: np.ndarray, joints: tuple[str, str
     J_q = J_q.reshape(6, count, n).transpose(1, 0, 2)[:, rows]
     J_hat = J_hat.reshape(6, count, n).transpose(1, 0, 2)[:, rows]
 
-    coupling = _inverse_product(np.linalg.svd(np.linalg.solve(H_p, H_pq), compute_uv=False))
+    coupling = inverse_product(np.linalg.svd(np.linalg.solve(H_p, H_pq), compute_uv=False))
     sv_pq = np.linalg.svd(H_pq, compute_uv=False)
     rank = np.sum(sv_pq > RANK_RTOL * sv_pq.max(axis=1, keepdims=True), axis=1)
     J_m_pinv = np.linalg.pinv(J_q, rcond=RANK_RTOL)
     A = J_m_pinv @ J_p
-    compensability = _inverse_product(np.linalg.svd(A, compute_uv=False))
+    compensability = inverse_product(np.linalg.svd(A, compute_uv=False))
     scale = np.linalg.norm(J_p, axis=(1, 2))
     residual = np.where(scale > 0, np.linalg.norm(J_p - J_q @ A, axis=(1, 2))
                         / np.where(scale > 0, scale, 1.0), 0.0)
