@@ -113,12 +113,15 @@ def _fresh_process(args: list[str]) -> tuple[float, dict | None, str]:
 _PLANNER_FIRST = """
 import json, sys
 import planner
-plan = planner.solve(sys.argv[1], quiet=True)
+case = planner.load_case(sys.argv[1])
+if int(sys.argv[2]):
+    case.transcription.intervals = int(sys.argv[2])
+plan = planner.solve(case, quiet=True)
 print(json.dumps({"status": plan.status, "iterations": plan.iterations}))
 """
 
 
-def planner_entry(path: Path, repeats: int) -> dict:
+def planner_entry(path: Path, repeats: int, intervals: int | None = None) -> dict:
     from planner.case import load_case
     from planner.nlp import CollocationNLP
     from planner.problem import build_problem
@@ -126,8 +129,11 @@ def planner_entry(path: Path, repeats: int) -> dict:
     from planner.system import build_system
     from planner.transcription import make_transcription
 
-    first_wall, first, error = _fresh_process(["-c", _PLANNER_FIRST, str(path)])
+    first_wall, first, error = _fresh_process(["-c", _PLANNER_FIRST, str(path),
+                                               str(intervals or 0)])
     case = load_case(path)
+    if intervals:
+        case.transcription.intervals = intervals
     problem = build_problem(case, build_system(case))
     transcription = make_transcription(case.transcription.method, case.transcription.intervals)
     nlp = CollocationNLP(problem, transcription, ipopt=case.solver.ipopt, quiet=True,
@@ -139,7 +145,8 @@ def planner_entry(path: Path, repeats: int) -> dict:
         raw = nlp.solve(guess.pop("w"))
         times.append(time.perf_counter() - start)
     plan = verify(make_plan(nlp, raw, guess))
-    return {"tool": "planner (HS collocation + IPOPT, exact Hessian)", "first_s": first_wall,
+    return {"tool": f"planner ({transcription.name}, N = {transcription.intervals})",
+            "first_s": first_wall,
             "first_status": (first or {}).get("status", error), "repeat_s": times,
             "iterations": plan.iterations, "status": plan.status,
             "objective": plan.objective["total"], "plan": plan}
@@ -209,12 +216,17 @@ def run(out_dir: str | Path = "results", repeats: int = 5, root: Path | None = N
             entry = {"planner": planner_entry(path, repeats)}
             plan = entry["planner"].pop("plan")
             problem = plan.problem
-            entry["planner"]["replay"] = {
-                "objective_on_replay": _own_objective_on_replay(plan),
-                "replay_deviation": plan.metrics["replay_deviation"],
-                "base_attitude_change": plan.metrics["base_attitude_change"],
-                "residual_vibration_energy": plan.metrics["residual_vibration_energy"],
-                "goal_error": plan.metrics["goal_error"]}
+            entry["planner"]["replay"] = _planner_replay(plan)
+            if plan.status == "unverified":  # also on the grid --refine reaches
+                from planner.solver import solve_problem
+
+                refined = solve_problem(problem, refine=True, quiet=True)
+                if refined.verified:
+                    print(f"{label}: planner at {refined.transcription.intervals} ...",
+                          flush=True)
+                    e = planner_entry(path, repeats, refined.transcription.intervals)
+                    e["replay"] = _planner_replay(e.pop("plan"))
+                    entry["planner-refined"] = e
             if label != "P3":
                 spec = spec_from_case(path)
                 spec_path = Path(tmp) / f"{label}.json"
@@ -235,10 +247,14 @@ def run(out_dir: str | Path = "results", repeats: int = 5, root: Path | None = N
     return report
 
 
-def _own_objective_on_replay(plan) -> float:
+def _planner_replay(plan) -> dict:
     from planner.compare import objective_on_replay
 
-    return objective_on_replay(plan.problem, plan.replay)["total"]
+    return {"objective_on_replay": objective_on_replay(plan.problem, plan.replay)["total"],
+            "replay_deviation": plan.metrics["replay_deviation"],
+            "base_attitude_change": plan.metrics["base_attitude_change"],
+            "residual_vibration_energy": plan.metrics["residual_vibration_energy"],
+            "goal_error": plan.metrics["goal_error"]}
 
 
 def _available(peer: str) -> bool:
@@ -277,7 +293,9 @@ def markdown(results: dict) -> str:
         "prescribed through a cubic Hermite interpolant of its knots); **replay deviation** = "
         "how far the tool's own base trajectory is from that replay; **open loop** = the "
         "tool's torques replayed through `pin.aba`, largest active deviation from its own "
-        "trajectory. Ratios are the peer's time over planner's.",
+        "trajectory. **repeat ratio** = repeat time over planner's (its verified row: where the "
+        "case's grid is too coarse to verify, planner is also run on the grid `--refine` "
+        "reaches).",
         ""]
     for label, entry in results["problems"].items():
         lines += [f"## {label}: `{entry['case']}`", "",
@@ -285,8 +303,9 @@ def markdown(results: dict) -> str:
                   "J replayed | replay deviation | residual energy [J] | base attitude at T "
                   "[rad] | open loop | repeat ratio |",
                   "|---|---|---|---|---|---|---|---|---|---|---|---|"]
-        planner_repeat = statistics.median(entry["planner"]["repeat_s"])
-        for key in ("planner", *PEERS):
+        reference = entry.get("planner-refined", entry["planner"])  # the verified one
+        planner_repeat = statistics.median(reference["repeat_s"])
+        for key in ("planner", "planner-refined", *PEERS):
             e = entry.get(key)
             if e is None:
                 continue
@@ -306,6 +325,6 @@ def markdown(results: dict) -> str:
                 f"{f(r.get('residual_vibration_energy'))} | "
                 f"{f(r.get('base_attitude_change'))} | "
                 f"{f(r.get('open_loop_active_deviation'))} | "
-                f"{'1' if key == 'planner' else f(repeat / planner_repeat, '.1f')} |")
+                f"{f(repeat / planner_repeat, '.2g')} |")
         lines.append("")
     return "\n".join(lines)

@@ -15,5 +15,5 @@ task:
 objective:
   base_motion: {base_yaw: 1.0}
   effort: 1.0e-3
-limits: {torque: 10.0}
+limits: {torque: 10.0, velocity: none}   # as the reference problem: no joint velocity limit
 transcription: {method: hermite-simpson, intervals: 50}
