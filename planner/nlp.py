@@ -8,8 +8,10 @@ time (free T), and the passive equilibrium ``p_eq`` (residual vibration under gr
 Torques and wrenches are *lifted*: they are variables tied to the dynamics by equality
 constraints, ``tau_j = tau_q(z_j)`` and ``wrench_j = wrench(z_j)``, so that effort, smoothness and
 base reaction are quadratic in ``w`` and the torque limits are simple bounds. Constraints ``g``:
-the scheme's defects (linear for a fixed T), at every point ``[tau_p - F_p; tau_q - tau_j;
-wrench - wrench_j](z_j)`` (the passive rows of (1) are the dynamics), and terminal conditions.
+the scheme's defects (linear for a fixed T), a free base's conserved momentum at the knots in
+place of its velocity defects (``system.conserved_momentum``), at every point ``[tau_p - F_p;
+tau_q - tau_j; wrench - wrench_j](z_j)`` (the passive rows of (1) are the dynamics), and terminal
+conditions.
 
 Derivatives, ``derivatives="structured"`` (the default for a fixed T): the Lagrangian is a sum of
 per-point terms of ``z_j = A_j w`` plus a quadratic and a small terminal part, so its Jacobian and
@@ -106,7 +108,7 @@ class CollocationNLP:
     def __init__(self, problem: PlanningProblem, transcription: Transcription, *,
                  ipopt: dict[str, Any] | None = None, quiet: bool = False,
                  derivatives: str = "structured", compile: bool | str = "auto",
-                 midpoints: str = "compressed") -> None:
+                 midpoints: str = "compressed", conserve_momentum: bool = True) -> None:
         start = time.perf_counter()
         self.problem, self.transcription = problem, transcription
         system = self.system = problem.system
@@ -156,6 +158,21 @@ class CollocationNLP:
         pos_defect, vel_defect = transcription.defects(*ends, A_mid, h)
         self._points = points
 
+        # A free base's momentum is conserved (7): at knots 1..N its conserved components are
+        # rows h_c(z_k) = h_c(z_0), in place of those base coordinates' velocity defects. The
+        # count is unchanged, and the discrete plan then keeps the momentum the replay keeps:
+        # with the velocity defects the quadrature error of the accelerations accumulated into
+        # a momentum, and a drift of the base (P1, 50 intervals: 1.1e-4 -> 1.4e-5 rad, m).
+        conserved = system.conserved_momentum() if conserve_momentum else []
+        self.conserved = tuple(component for _, component in conserved)
+        if conserved:
+            replaced = {coordinate for coordinate, _ in conserved}
+            vel_defect = vel_defect[[i for i in range(nv) if i not in replaced], :]
+            momentum_rows = [ca.vec(_mapped(system.point_functions.momentum(self.conserved),
+                                            N)(X[:, 1:]))]
+        else:
+            momentum_rows = []
+
         pf = system.point_functions
         constraint = pf.constraint(lift_wrench)
         outputs = _mapped(constraint, K)(points)
@@ -203,10 +220,13 @@ class CollocationNLP:
         objective = quadratic + f_T
 
         g_blocks = [ca.vertcat(ca.vec(ca.vertcat(pos_defect, vel_defect)),
-                               *[ca.vec(link) for link in links]), ca.vec(point_rows), g_T]
+                               *[ca.vec(link) for link in links]), *momentum_rows,
+                    ca.vec(point_rows), g_T]
         self.g = ca.vertcat(*g_blocks)
         self.f = objective
-        self.n_defects = g_blocks[0].shape[0]
+        self.n_defects = g_blocks[0].shape[0]  # the linear ones
+        self.n_momentum = len(self.conserved) * N
+        self.first_point_row = self.n_defects + self.n_momentum
         self.lbw, self.ubw = self._variable_bounds()
         self.lbg, self.ubg = self._constraint_bounds(g_T.shape[0], (end.lower, end.upper))
         self._tau_fn = ca.Function("tau", [w], [b["tau"]])
@@ -250,20 +270,24 @@ class CollocationNLP:
                                            self.g[:self.n_defects]]).expand()
         Z_s, quad_s, u_s, defects_s = as_sx(ws)
         zero = np.zeros(nw)
-        A = _Rows(ca.Function("A", [ws], [ca.jacobian(Z_s, ws)])(zero))  # points = A w
+        A_matrix = ca.Function("A", [ws], [ca.jacobian(Z_s, ws)])(zero)  # points = A w
+        A = _Rows(A_matrix)
         D = ca.Function("D", [ws], [ca.jacobian(defects_s, ws)])(zero)  # defects = D w
         Q = ca.Function("Q", [ws], [ca.triu(ca.hessian(quad_s, ws)[0])])(zero)
         U = ca.Function("U", [ws], [ca.jacobian(u_s, ws)])(zero)  # u = U w (a selection)
         z_size = 3 * layout.nv
         lifted = self._lifted_jacobian()  # d(point rows)/d(lifted tau, wrench) = -I
 
-        jac_pt, hess_pt = self._maybe_compiled(pf.point_jacobian(lift_wrench),
-                                               pf.point_hessian(lift_wrench))
+        derivatives = [pf.point_jacobian(lift_wrench), pf.point_hessian(lift_wrench)]
+        if self.conserved:
+            derivatives += [pf.momentum_jacobian(self.conserved),
+                            pf.momentum_hessian(self.conserved)]
+        jac_pt, hess_pt, *momentum = self._maybe_compiled(*derivatives)
         rows_pt = self.rows_per_point
         # per-point z-jacobian of the point rows: the constraint function's outputs stacked
         J_sp = jac_pt.sparsity_out(0)
         H_sp = hess_pt.sparsity_out(0)
-        row_offsets = np.arange(K) * rows_pt + self.n_defects
+        row_offsets = np.arange(K) * rows_pt + self.first_point_row
         ng = self.g.shape[0]
         S_J, J_global = _jacobian_scatter(A, z_size, J_sp, row_offsets, K, ng)
         S_H, H_global = _hessian_scatter(A, z_size, H_sp, K)
@@ -277,14 +301,14 @@ class CollocationNLP:
         J_vals = _nonzeros(_mapped(jac_pt, K)(Zm))
         J_points = ca.sparsity_cast(ca.mtimes(S_J, J_vals), J_global)
         n_pt_rows = rows_pt * K
-        jac = ca.vertcat(D, ca.MX(n_pt_rows, nw), jac_T) + J_points + lifted
-        jac_g = ca.Function("jac_g", [w, self.scale], [self.g, jac])
+        jac = ca.vertcat(D, ca.MX(self.n_momentum + n_pt_rows, nw), jac_T) + J_points + lifted
 
         # Hessian of the Lagrangian: points (scattered), quadratic (constant), terminal
         lam_f, lam_g = ca.MX.sym("lam_f"), ca.MX.sym("lam_g", ng)
         weight_f = lam_f * self.scale  # the objective's weight in the Lagrangian
-        lam_pts = ca.reshape(lam_g[self.n_defects:self.n_defects + n_pt_rows], rows_pt, K)
-        lam_T = lam_g[self.n_defects + n_pt_rows:]
+        first = self.first_point_row
+        lam_pts = ca.reshape(lam_g[first:first + n_pt_rows], rows_pt, K)
+        lam_T = lam_g[first + n_pt_rows:]
         H_vals = _nonzeros(_mapped(hess_pt, K)(Zm, lam_pts[:pf.constraint_rows(lift_wrench), :]))
         H_points = ca.sparsity_cast(ca.mtimes(S_H, H_vals), H_global)
         sigma, mu = ca.SX.sym("sigma"), ca.SX.sym("mu", n_T)
@@ -293,6 +317,20 @@ class CollocationNLP:
         hess_T_fn = ca.Function("hess_T", [end.u, sigma, mu], [ca.hessian(L_T, end.u)[0]])
         H_T = hess_T_fn(u, weight_f, lam_T)
         hess = H_points + weight_f * Q + ca.triu(ca.mtimes(ca.mtimes(Ud.T, H_T), Ud))
+        if self.conserved:  # the momentum rows at knots 1..N: points 1..N of A
+            jac_h, hess_h = momentum
+            N, n_c = self.transcription.intervals, len(self.conserved)
+            A_knots = _Rows(A_matrix[z_size:(N + 1) * z_size, :])
+            Z_knots = Zm[:, 1:N + 1]
+            S_Jh, Jh_global = _jacobian_scatter(A_knots, z_size, jac_h.sparsity_out(0),
+                                                self.n_defects + np.arange(N) * n_c, N, ng)
+            jac += ca.sparsity_cast(ca.mtimes(S_Jh, _nonzeros(_mapped(jac_h, N)(Z_knots))),
+                                    Jh_global)
+            lam_h = ca.reshape(lam_g[self.n_defects:first], n_c, N)
+            S_Hh, Hh_global = _hessian_scatter(A_knots, z_size, hess_h.sparsity_out(0), N)
+            hess += ca.sparsity_cast(
+                ca.mtimes(S_Hh, _nonzeros(_mapped(hess_h, N)(Z_knots, lam_h))), Hh_global)
+        jac_g = ca.Function("jac_g", [w, self.scale], [self.g, jac])
         hess_lag = ca.Function("hess_lag", [w, self.scale, lam_f, lam_g], [hess])
         return {"jac_g": jac_g, "hess_lag": hess_lag}
 
@@ -337,7 +375,7 @@ class CollocationNLP:
             if size == 0:
                 continue
             j, i = np.divmod(np.arange(size * K), size)
-            rows.append(self.n_defects + j * rows_pt + first_row + i)
+            rows.append(self.first_point_row + j * rows_pt + first_row + i)
             cols.append(start + j * size + i)
         rows, cols = np.concatenate(rows), np.concatenate(cols)
         return _triplet(rows, cols, -np.ones(len(rows)), (self.g.shape[0], layout.size))
@@ -380,10 +418,23 @@ class CollocationNLP:
 
     def _constraint_bounds(self, n_terminal: int, terminal_bounds) -> tuple[np.ndarray,
                                                                               np.ndarray]:
-        n_eq = self.n_defects + self.rows_per_point * self.transcription.points
+        n_eq = self.first_point_row + self.rows_per_point * self.transcription.points
         lo_T, hi_T = terminal_bounds
         assert len(lo_T) == n_terminal
-        return (np.concatenate([np.zeros(n_eq), lo_T]), np.concatenate([np.zeros(n_eq), hi_T]))
+        equal = np.zeros(n_eq)
+        if self.conserved:  # h_c(z_k) = h_c(z_0), the momentum of the start state
+            equal[self.n_defects:self.first_point_row] = np.tile(self.start_momentum(),
+                                                                  self.transcription.intervals)
+        return (np.concatenate([equal, lo_T]), np.concatenate([equal, hi_T]))
+
+    def start_momentum(self) -> np.ndarray:
+        """The conserved momentum components at t = 0 (the start state, joints at rest)."""
+        problem, nv = self.problem, self.layout.nv
+        z0 = np.zeros(3 * nv)
+        z0[:nv] = np.concatenate([problem.p_start, problem.q_start])
+        z0[nv:nv + self.system.m] = problem.pd_start
+        h = self.system.point_functions.momentum(self.conserved)(z0)
+        return np.array(h).ravel()
 
     # -- solving -------------------------------------------------------------------------------
 

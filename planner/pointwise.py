@@ -61,6 +61,30 @@ class PointFunctions:
             return ca.Function("point_hessian", [self.z, lam], [H])
         return self._cached(("hessian", lift), build)
 
+    def momentum(self, components: tuple[int, ...]) -> ca.Function:
+        """z -> the given components of the momentum h (rows of [linear; angular about the
+        COM], world axes): a free base's conservation law (7) as collocation rows."""
+        return self._cached(("momentum", components), lambda: ca.Function(
+            "momentum", [self.z], [self._momentum(components)], ["z"], ["h"]))
+
+    def momentum_jacobian(self, components: tuple[int, ...]) -> ca.Function:
+        """z -> dh/dz (the selected components)."""
+        return self._cached(("momentum_jacobian", components), lambda: ca.Function(
+            "momentum_jacobian", [self.z], [ca.jacobian(self._momentum(components), self.z)]))
+
+    def momentum_hessian(self, components: tuple[int, ...]) -> ca.Function:
+        """(z, lam) -> d^2 (lam . h) / dz^2, full symmetric pattern."""
+        def build():
+            h = self._momentum(components)
+            lam = ca.SX.sym("lam", h.shape[0])
+            return ca.Function("momentum_hessian", [self.z, lam],
+                               [ca.hessian(ca.dot(lam, h), self.z)[0]])
+        return self._cached(("momentum_hessian", components), build)
+
+    def _momentum(self, components: tuple[int, ...]) -> ca.SX:
+        h = self.system.equations.momentum(self.p, self.q, self.pd, self.qd)[0]
+        return h[list(components)]
+
     def _cached(self, key, build):
         if key not in self._functions:
             self._functions[key] = build()

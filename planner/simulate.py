@@ -38,6 +38,7 @@ class NumericDynamics:
         nv = system.model.nv
         self._x, self._v, self._a = np.zeros(nv), np.zeros(nv), np.zeros(nv)
         self._K, self._D = system.stiffness, system.damping
+        self._lower = np.tril_indices(nv, -1)
 
     def _state(self, p, q, pd, qd, pdd=None, qdd=None):
         x, v, a = self._x, self._v, self._a
@@ -48,8 +49,9 @@ class NumericDynamics:
 
     def mass_matrix(self, x: np.ndarray) -> np.ndarray:
         """The joint-space inertia matrix, symmetric (Pinocchio may fill one triangle)."""
-        M = pin.crba(self.model, self.data, x)
-        return np.triu(M) + np.triu(M, 1).T
+        M = pin.crba(self.model, self.data, x).copy()
+        M[self._lower] = M.T[self._lower]
+        return M
 
     def passive_acceleration(self, p, pd, q, qd, qdd) -> np.ndarray:
         """p'' from the passive rows of (1), given the active motion:

@@ -95,6 +95,28 @@ class PartitionedSystem:
     def base_translation_dofs(self) -> list[str]:
         return [d for d in self.base_dofs if d in ("x", "y", "z")]
 
+    def conserved_momentum(self) -> list[tuple[int, int]]:
+        """Components of the momentum h = [linear; angular about the COM] (world axes) that a free
+        base conserves, each paired with the base coordinate whose row it stands for:
+        ``(passive index, component of h)``. The linear momentum along a free translation axis
+        with no gravity component; the angular momentum about z with x, y and yaw free and no
+        other rotation (the planar base: the locks of z, roll and pitch exert a force along z and
+        moments about x, y only), or all of it with all six dofs free (uniform gravity has no
+        moment about the COM). Empty for other bases. Internal forces (passive joints, their
+        springs) leave h unchanged."""
+        if not self.has_free_base:
+            return []
+        gravity = np.asarray(self.model.gravity.linear)
+        index = {dof: i for i, dof in enumerate(self.base_dofs)}  # base coordinates come first
+        pairs = [(index[a], axis) for axis, a in enumerate(("x", "y", "z"))
+                 if a in index and gravity[axis] == 0.0]
+        rotations, translations = set(self.base_rotation_dofs), set(self.base_translation_dofs)
+        if rotations == {"yaw"} and {"x", "y"} <= translations:
+            pairs.append((index["yaw"], 5))
+        elif len(rotations) == 3 and len(translations) == 3:
+            pairs += [(index["roll"], 3), (index["pitch"], 4), (index["yaw"], 5)]
+        return sorted(pairs)
+
     def passive_position(self, name: str) -> int:
         """Index of a passive coordinate by name ('base_yaw', a joint name)."""
         return self.passive.index(name)

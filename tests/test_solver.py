@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pinocchio as pin
 import pytest
 from support import PROBLEMS
 
@@ -13,7 +14,7 @@ from planner.nlp import CollocationNLP
 from planner.problem import build_problem
 from planner.reactionless import null_space_projector, straight_path
 from planner.simulate import NumericDynamics, replay_motion
-from planner.solver import initial_guess, solve_problem
+from planner.solver import initial_guess, make_plan, solve_problem, verify
 from planner.system import build_system
 from planner.transcription import make_transcription
 
@@ -248,3 +249,31 @@ def test_solve_problem_reuses_the_problem():
     problem = build_problem(case, system)
     first, second = solve_problem(problem, quiet=True), solve_problem(problem, quiet=True)
     assert first.objective["total"] == pytest.approx(second.objective["total"], rel=1e-12)
+
+
+def test_free_base_plan_keeps_its_momentum():
+    """P1 (free-floating, 50 intervals): with the momentum rows the planned momentum is the start
+    one at every knot, and the replay agrees with the plan better than with velocity defects
+    (measured 1.4e-5 vs 1.1e-4); both reach the same optimum."""
+    case = load_case(PROBLEMS / "benchmarks/p1_planar_3r.yaml")
+    system = build_system(case)
+    problem = build_problem(case, system)
+    transcription = make_transcription("hermite-simpson", 50)
+    plans = {}
+    for conserve in (True, False):
+        nlp = CollocationNLP(problem, transcription, quiet=True, conserve_momentum=conserve)
+        guess = initial_guess(nlp, case.warm_start)
+        plans[conserve] = verify(make_plan(nlp, nlp.solve(guess.pop("w")), guess))
+        assert nlp.conserved == ((0, 1, 5) if conserve else ())
+    plan = plans[True]
+    data = system.model.createData()
+    momentum = []
+    for p, q, pd, qd in zip(*(plan.knots(k) for k in ("p", "q", "pd", "qd")), strict=True):
+        v = np.zeros(system.model.nv)
+        v[system.passive_index], v[system.active_index] = pd, qd
+        pin.computeCentroidalMomentum(system.model, data, system.full_configuration(p, q), v)
+        momentum.append(data.hg.vector[[0, 1, 5]].copy())
+    np.testing.assert_allclose(momentum, 0.0, atol=1e-10)  # from rest: zero
+    deviation = {k: v.metrics["replay_deviation"] for k, v in plans.items()}
+    assert deviation[True] < 0.3 * deviation[False]
+    assert plan.objective["total"] == pytest.approx(plans[False].objective["total"], rel=1e-4)

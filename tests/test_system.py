@@ -101,3 +101,56 @@ def test_default_end_effector_is_the_last_link():
     s = system_from_model({"urdf": "../../models/free_joint_3r.urdf"})
     assert s.frame == "tip"
     assert s.components == ["x", "y", "z", "roll", "pitch", "yaw"]
+
+
+def _momentum_along_a_motion(system, seconds: float = 0.4, steps: int = 3200) -> np.ndarray:
+    """h = [linear; angular about the COM] (world) along a forward simulation (pin.aba, RK4)
+    from a moving start, joints driven by smooth torques, no forces on the base coordinates."""
+    model, data = system.model, system.model.createData()
+    nv, Q = model.nv, system.active_index
+    amplitudes = np.linspace(1.0, 2.0, len(Q))
+
+    def acceleration(t, x, v):
+        tau = np.zeros(nv)
+        tau[Q] = amplitudes * np.sin(3.0 * t + np.arange(len(Q)))
+        return pin.aba(model, data, x, v, tau)
+
+    x, v, dt, out = np.zeros(nv), np.linspace(0.2, 0.5, nv), seconds / steps, []
+    for k in range(steps + 1):
+        pin.computeCentroidalMomentum(model, data, x, v)
+        out.append(data.hg.vector.copy())
+        t = k * dt
+        k1x, k1v = v, acceleration(t, x, v)
+        k2x, k2v = v + dt / 2 * k1v, acceleration(t + dt / 2, x + dt / 2 * k1x, v + dt / 2 * k1v)
+        k3x, k3v = v + dt / 2 * k2v, acceleration(t + dt / 2, x + dt / 2 * k2x, v + dt / 2 * k2v)
+        k4x, k4v = v + dt * k3v, acceleration(t + dt, x + dt * k3x, v + dt * k3v)
+        x = x + dt / 6 * (k1x + 2 * k2x + 2 * k3x + k4x)
+        v = v + dt / 6 * (k1v + 2 * k2v + 2 * k3v + k4v)
+    return np.array(out)
+
+
+@pytest.mark.parametrize("model, expected", [
+    ({"urdf": "../../models/planar_3r_satellite.urdf",
+      "base": {"type": "free", "dofs": "planar"}}, [(0, 0), (1, 1), (2, 5)]),
+    ({"urdf": "../../models/planar_3r_satellite.urdf",
+      "base": {"type": "free", "dofs": "planar"}, "gravity": [-9.81, 0.0, 0.0]},
+     [(1, 1), (2, 5)]),  # falling along x: P_x is not kept
+    ({"urdf": "../../models/spatial_7dof_satellite.urdf",
+      "base": {"type": "free", "dofs": "spatial"}, "gravity": [0.0, 0.0, -9.81]},
+     [(0, 0), (1, 1), (3, 5), (4, 4), (5, 3)]),
+    ({"urdf": "../../models/planar_3r_satellite.urdf",
+      "base": {"type": "free", "dofs": ["yaw"]}}, []),  # pinned: about the pin, not the COM
+])
+def test_conserved_momentum_is_conserved(model, expected):
+    """The components a free base keeps (the collocation's momentum rows) stay constant along a
+    forward simulation; the others are not claimed."""
+    system = system_from_model(model)
+    assert system.conserved_momentum() == expected
+    h = _momentum_along_a_motion(system)
+    scale = np.abs(h).max()
+    kept = [component for _, component in expected]
+    assert scale > 0.1
+    np.testing.assert_allclose(h[:, kept], h[:1, kept].repeat(len(h), 0), atol=1e-9 * scale)
+    dropped = [c for c in range(6) if c not in kept and np.abs(h[:, c]).max() > 1e-9 * scale]
+    if model.get("gravity", [0.0])[0] != 0.0:
+        assert 0 in dropped  # the fall shows in P_x
