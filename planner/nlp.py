@@ -163,7 +163,9 @@ class CollocationNLP:
         # count is unchanged, and the discrete plan then keeps the momentum the replay keeps:
         # with the velocity defects the quadrature error of the accelerations accumulated into
         # a momentum, and a drift of the base (P1, 50 intervals: 1.1e-4 -> 1.4e-5 rad, m).
-        conserved = system.conserved_momentum() if conserve_momentum else []
+        # (not with a passive goal: the last knot's row would hold fixed values only, 0 = 0)
+        conserved = system.conserved_momentum() \
+            if conserve_momentum and problem.p_goal is None else []
         self.conserved = tuple(component for _, component in conserved)
         if conserved:
             replaced = {coordinate for coordinate, _ in conserved}
@@ -231,7 +233,9 @@ class CollocationNLP:
         self.lbg, self.ubg = self._constraint_bounds(g_T.shape[0], (end.lower, end.upper))
         self._tau_fn = ca.Function("tau", [w], [b["tau"]])
 
-        options = {"ipopt.tol": 1e-8, "ipopt.max_iter": 1000,
+        # adaptive barrier updates: fewer iterations on 14 of the 16 library and benchmark cases
+        # and never a worse optimum (`planner bench solve`); a case may set "monotone"
+        options = {"ipopt.tol": 1e-8, "ipopt.max_iter": 1000, "ipopt.mu_strategy": "adaptive",
                    "ipopt.print_level": 0 if quiet else 5, "ipopt.sb": "yes",
                    "print_time": False}
         for key, value in (ipopt or {}).items():

@@ -76,6 +76,7 @@ class PlanningProblem:
     passive_lower: np.ndarray
     passive_upper: np.ndarray
     weights: Weights
+    cache: dict = field(default_factory=dict, init=False, repr=False, compare=False)  # warm starts
 
     @property
     def free_time(self) -> bool:

@@ -90,10 +90,16 @@ def warm_start(problem: PlanningProblem, transcription: Transcription, spec, q_g
     system = problem.system
     if spec.kind == "linear":
         return linear_guess(problem, transcription, q_goal, T), info
-    law = reactionless_path(system, problem.q_start, q_goal, problem.p_start, T,
-                            null_space=spec.null_space, gain=spec.gain, rtol=1e-7)
+    # the law's path and the passive motion under it depend on neither the grid nor the
+    # weights: computed once per problem (like the per-point derivatives, once per system)
+    key = ("reactionless", spec.null_space, spec.gain, np.asarray(q_goal).tobytes(), T)
+    if key not in problem.cache:
+        law = reactionless_path(system, problem.q_start, q_goal, problem.p_start, T,
+                                null_space=spec.null_space, gain=spec.gain, rtol=1e-7)
+        problem.cache[key] = (law, passive_motion(problem, law.path, T))
+    law, passive = problem.cache[key]
     info.update({"gain": spec.gain, **law.describe()})
-    return fill_passive(problem, transcription, law.path, T), info
+    return fill_passive(problem, transcription, law.path, T, passive), info
 
 
 def linear_guess(problem: PlanningProblem, transcription: Transcription, q_goal, T: float):
@@ -111,26 +117,37 @@ def linear_guess(problem: PlanningProblem, transcription: Transcription, q_goal,
     return _trajectory(problem, transcription, times, p, q, pd, qd, np.zeros_like(p), qdd)
 
 
+def passive_motion(problem: PlanningProblem, path: JointPath, T: float):
+    """The passive states [p, p'] that the passive dynamics produce under an active path, from
+    the passive start, as a function of time (held at the start where the integration fails)."""
+    y0 = np.concatenate([problem.p_start, problem.pd_start])
+
+    def held(t):
+        return np.tile(y0, (len(np.atleast_1d(t)), 1))
+
+    if not problem.system.m:
+        return held
+    rhs = NumericDynamics(problem.system).passive_ode(path.at)
+    try:  # a guess, not a replay: loose tolerances
+        return dopri5(rhs, 0.0, y0, T, rtol=1e-5, atol=1e-8)
+    except RuntimeError:
+        return held
+
+
 def fill_passive(problem: PlanningProblem, transcription: Transcription, path: JointPath,
-                 T: float):
+                 T: float, passive=None):
     """Knot (and midpoint) values of an active path, with the passive states that the passive
-    dynamics produce under it (replayed from the passive start); and the joint torques and base
-    wrenches at the collocation points."""
+    dynamics produce under it (``passive_motion``, computed here unless given); and the joint
+    torques and base wrenches at the collocation points."""
     system = problem.system
     m = system.m
     dyn = NumericDynamics(system)
     times = transcription.point_times(T)
     q, qd, qdd = path(times)
     if m:
-        rhs = dyn.passive_ode(path.at)
-        # a guess, not a replay: loose tolerances
-        y0 = np.concatenate([problem.p_start, problem.pd_start])
-        try:
-            y = dopri5(rhs, 0.0, y0, T, rtol=1e-5, atol=1e-8)(times)
-        except RuntimeError:
-            y = np.tile(y0, (len(times), 1))
+        y = (passive or passive_motion(problem, path, T))(times)
         if not np.all(np.isfinite(y)):
-            y = np.tile(y0, (len(times), 1))
+            y = np.tile(np.concatenate([problem.p_start, problem.pd_start]), (len(times), 1))
         p, pd = y[:, :m], y[:, m:]
         pdd = np.array([dyn.passive_acceleration(p[i], pd[i], q[i], qd[i], qdd[i])
                         for i in range(len(times))])

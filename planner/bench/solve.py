@@ -90,6 +90,9 @@ def repeat_solves(case_path: Path, kinds=WARM_STARTS, repeats: int = 5) -> dict:
             "replay_deviation": plan.metrics["replay_deviation"],
             "t_wall_hess_s": stats.get("t_wall_nlp_hess_l"),
             "t_wall_jac_s": stats.get("t_wall_nlp_jac_g"),
+            "t_wall_g_s": stats.get("t_wall_nlp_g"), "ipopt_last_s": raw["solve_time"],
+            "t_wall_f_s": (stats.get("t_wall_nlp_f") or 0.0) + (stats.get("t_wall_nlp_grad_f")
+                                                                  or 0.0),
             "reactionless_reached": guess.get("reached")}
     return out
 
@@ -110,6 +113,44 @@ def grid_sweep(case_path: Path, intervals=SWEEP) -> list[dict]:
                      "replay_deviation": plan.metrics["replay_deviation"],
                      "objective": plan.objective["total"]})
     return rows
+
+
+VARIANTS = {  # name -> (CollocationNLP keyword arguments, IPOPT options)
+    "default": ({}, {}),
+    "velocity defects": ({"conserve_momentum": False}, {}),  # no free-base momentum rows
+    "monotone barrier": ({}, {"mu_strategy": "monotone"}),
+}
+
+
+def ablation(case_path: Path) -> dict:
+    """The case solved by the default NLP and by each variant that applies to it (the
+    velocity-defect one only where the base conserves momentum): IPOPT iterations and time,
+    status, replay deviation, objective; default warm start."""
+    from planner.case import load_case
+    from planner.nlp import CollocationNLP
+    from planner.problem import build_problem
+    from planner.solver import initial_guess, make_plan, verify
+    from planner.system import build_system
+    from planner.transcription import make_transcription
+
+    case = load_case(case_path)
+    system = build_system(case)
+    problem = build_problem(case, system)
+    transcription = make_transcription(case.transcription.method, case.transcription.intervals)
+    out = {"intervals": transcription.intervals, "variants": {}}
+    for name, (arguments, ipopt) in VARIANTS.items():
+        if "conserve_momentum" in arguments and not system.conserved_momentum():
+            continue
+        nlp = CollocationNLP(problem, transcription, ipopt={**case.solver.ipopt, **ipopt},
+                             quiet=True, derivatives=case.solver.derivatives,
+                             compile=case.solver.compile, **arguments)
+        guess = initial_guess(nlp, case.warm_start)
+        raw = nlp.solve(guess.pop("w"))
+        plan = verify(make_plan(nlp, raw, guess))
+        out["variants"][name] = {"iterations": plan.iterations, "ipopt_s": raw["solve_time"],
+                                 "status": plan.status, "objective": plan.objective["total"],
+                                 "replay_deviation": plan.metrics["replay_deviation"]}
+    return out
 
 
 def library(root: Path) -> list[Path]:
@@ -133,7 +174,7 @@ def run(out_dir: str | Path = "results", quick: bool = False, root: Path | None 
         cases = [c for c in cases if c.stem in ("planar_3r", "flexible_2r",
                                                  "planar_3r_reactionless")]
     repeats = 1 if quick else 5
-    results = {"machine": _machine(), "cases": {}, "sweep": []}
+    results = {"machine": _machine(), "cases": {}, "ablation": {}, "sweep": []}
     for path in cases:
         rel = path.relative_to(root).as_posix()
         print(f"{rel}: first solve ...", flush=True)
@@ -141,6 +182,10 @@ def run(out_dir: str | Path = "results", quick: bool = False, root: Path | None 
         print(f"{rel}: repeat solves ...", flush=True)
         entry.update(repeat_solves(path, repeats=repeats))
         results["cases"][rel] = entry
+    print("ablations ...", flush=True)
+    ablated = [root / "problems/benchmarks/p1_planar_3r.yaml", *cases]
+    for path in ablated[:2] if quick else ablated:
+        results["ablation"][path.relative_to(root).as_posix()] = ablation(path)
     print("grid sweep ...", flush=True)
     results["sweep"] = grid_sweep(root / SWEEP_CASE, SWEEP[:3] if quick else SWEEP)
     out = Path(out_dir)
@@ -232,6 +277,33 @@ def markdown(results: dict, quick: bool) -> str:
         cells = [f"{w[k]['iterations']} ({w[k]['status']})" for k in WARM_STARTS]
         lines.append(f"| {name} | {w['reactionless'].get('reactionless_reached')} | "
                      + " | ".join(cells) + " |")
+    lines += ["", "## Where the IPOPT time goes (default warm start, last repeat)", "",
+              "Function and derivative evaluations as IPOPT's callbacks timed them; the rest of "
+              "IPOPT's wall time is its own work, almost all of it the sparse LDL^T "
+              "factorizations and solves of the KKT system (MUMPS).", "",
+              "| case | IPOPT [s] | objective + gradient [s] | constraints [s] | Jacobian [s] | "
+              "Hessian [s] | IPOPT itself [s] | share of IPOPT itself |",
+              "|---|---|---|---|---|---|---|---|"]
+    for name, c in results["cases"].items():
+        d = c["warm_starts"]["reactionless"]
+        parts = [d.get(k) or 0.0 for k in ("t_wall_f_s", "t_wall_g_s", "t_wall_jac_s",
+                                           "t_wall_hess_s")]
+        total = d.get("ipopt_last_s", d["ipopt_s"])
+        own = total - sum(parts)
+        lines.append(f"| {name} | {total:.3f} | " + " | ".join(f"{v:.3f}" for v in parts)
+                     + f" | {own:.3f} | {own / max(total, 1e-12):.0%} |")
+    lines += ["", "## Ablations: what the defaults buy", "",
+              "Each case solved by the default NLP and by variants of it, one change each "
+              "(default warm start): **velocity defects** = without the free-base momentum rows "
+              "(7) (the base velocity defects instead; free bases only); **monotone barrier** = "
+              "IPOPT's `mu_strategy: monotone` instead of the default `adaptive`.", "",
+              "| case | N | variant | iterations | IPOPT [s] | status | replay deviation | "
+              "objective |", "|---|---|---|---|---|---|---|---|"]
+    for name, c in results.get("ablation", {}).items():
+        for variant, r in c["variants"].items():
+            lines.append(f"| {name} | {c['intervals']} | {variant} | {r['iterations']} | "
+                         f"{r['ipopt_s']:.2f} | {r['status']} | {r['replay_deviation']:.1e} | "
+                         f"{r['objective']:.8g} |")
     lines += ["", f"## Grid sweep: {SWEEP_CASE}", "",
               "| intervals | iterations | IPOPT [s] | ms/iteration | build [s] | status "
               "| replay deviation | objective |", "|---|---|---|---|---|---|---|---|"]

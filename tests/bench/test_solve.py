@@ -1,0 +1,23 @@
+"""``planner bench solve`` helpers (the benchmark itself is run by hand, never timed in tests)."""
+
+from __future__ import annotations
+
+from support import PROBLEMS
+
+from planner.bench.solve import ablation, markdown
+
+
+def test_ablation_solves_each_variant_that_applies():
+    flexible = ablation(PROBLEMS / "flexible_base/flexible_2r.yaml")
+    assert set(flexible["variants"]) == {"default", "monotone barrier"}  # no free base
+    entry = ablation(PROBLEMS / "free_floating/planar_3r_reactionless.yaml")
+    variants = entry["variants"]
+    assert set(variants) == {"default", "velocity defects", "monotone barrier"}
+    assert all(v["status"] == "optimal" for v in variants.values())
+    assert variants["default"]["replay_deviation"] < variants["velocity defects"][
+        "replay_deviation"]
+    results = {"machine": {k: "?" for k in ("date", "cpu", "cores", "python", "casadi",
+                                            "pinocchio", "planner")},
+               "cases": {}, "ablation": {"planar_3r_reactionless": entry}, "sweep": []}
+    text = markdown(results, quick=True)
+    assert "| planar_3r_reactionless | 50 | velocity defects |" in text
