@@ -7,7 +7,8 @@ run on one machine:
   including imports, model building, any derivative generation or compilation (wall time
   measured outside the process);
 - **repeat solve**: the median of 5 solves of the same built problem, each from the same fresh
-  initial guess (planner: its default reactionless warm start; Crocoddyl: the start state held,
+  initial guess (planner: the case's warm start, computed in each repeat from the reactionless
+  path the problem computes once; Crocoddyl: the start state held,
   zero torques; Drake: straight-line states, zero inputs), never the previous solution;
 - iterations, each tool's own objective, and **planner's objective evaluated on the replay**
   of every solution (the peers' active trajectories prescribed through a cubic Hermite
@@ -162,7 +163,8 @@ def peer_entry(name: str, spec: dict, spec_path: Path, repeats: int) -> dict:
     result = importlib.import_module(module).solve(spec, repeats, *extra)
     return {"tool": result["peer"], "first_s": first_wall, "first_status": first["status"],
             "repeat_s": result["solve_s"], "iterations": result["iterations"],
-            "status": result["status"], "objective": result["objective"], "result": result}
+            "status": result["status"], "success": bool(result["success"]),
+            "objective": result["objective"], "result": result}
 
 
 def replay_peer(problem, result: dict) -> dict:
@@ -288,14 +290,16 @@ def markdown(results: dict) -> str:
         "",
         "**first** = a fresh process with no cache (imports, model, derivative generation or "
         "compilation, solve); **repeat** = median of 5 solves of the built problem from the "
-        "same fresh initial guess. **J replayed** = planner's objective of the case evaluated "
-        "on planner's independent replay of each tool's solution (active trajectory "
-        "prescribed through a cubic Hermite interpolant of its knots); **replay deviation** = "
-        "how far the tool's own base trajectory is from that replay; **open loop** = the "
-        "tool's torques replayed through `pin.aba`, largest active deviation from its own "
-        "trajectory. **repeat ratio** = repeat time over planner's (its verified row: where the "
-        "case's grid is too coarse to verify, planner is also run on the grid `--refine` "
-        "reaches).",
+        "same fresh initial guess (planner: its case's warm start, included in the time; the "
+        "reactionless path it starts from is computed once per problem, in the first repeat, "
+        "like the per-point derivatives once per system). **J replayed** = planner's objective "
+        "of the case evaluated on planner's independent replay of each tool's solution (active "
+        "trajectory prescribed through a cubic Hermite interpolant of its knots); **replay "
+        "deviation** = how far the tool's own base trajectory is from that replay; **open "
+        "loop** = the tool's torques replayed through `pin.aba`, largest active deviation from "
+        "its own trajectory. **repeat ratio** = repeat time over planner's (its verified row: "
+        "where the case's grid is too coarse to verify, planner is also run on the grid "
+        "`--refine` reaches).",
         ""]
     for label, entry in results["problems"].items():
         lines += [f"## {label}: `{entry['case']}`", "",
@@ -327,4 +331,42 @@ def markdown(results: dict) -> str:
                 f"{f(r.get('open_loop_active_deviation'))} | "
                 f"{f(repeat / planner_repeat, '.2g')} |")
         lines.append("")
-    return "\n".join(lines)
+    return "\n".join(lines + _targets(results))
+
+
+def _targets(results: dict) -> list[str]:
+    """The issue's targets, each checked on this run's numbers."""
+    def verdict(ok: bool) -> str:
+        return "met" if ok else "**missed**"
+
+    out = ["## Targets", "",
+           "Repeat solve at least 2x faster than Crocoddyl and 20x faster than Drake + IPOPT "
+           "where Drake converges; first solve under 1.5 s; planner's optimum at least as good "
+           "as each peer's, both evaluated on the replay; P3 repeat under 1 s.", ""]
+    for label, entry in results["problems"].items():
+        reference = entry.get("planner-refined", entry["planner"])
+        if "error" in reference:
+            out.append(f"- {label}: planner failed ({reference['error']})")
+            continue
+        repeat = statistics.median(reference["repeat_s"])
+        ours = reference.get("replay", {}).get("objective_on_replay")
+        first = entry["planner"]["first_s"]
+        out.append(f"- {label}: first solve {first:.2f} s: {verdict(first < 1.5)}"
+                   if label != "P3" else
+                   f"- {label}: repeat {repeat:.3f} s (< 1 s): {verdict(repeat < 1.0)}")
+        for key, factor in (("crocoddyl-rk4", 2), ("crocoddyl-euler", 2), ("drake", 20)):
+            e = entry.get(key)
+            if e is None or "error" in e:
+                continue
+            ratio = statistics.median(e["repeat_s"]) / repeat
+            speed = (f"{ratio:.3g}x faster (target {factor}x): {verdict(ratio >= factor)}"
+                     if key != "drake" or e.get("success") else
+                     f"{ratio:.3g}x faster; the target does not apply (Drake did not converge: "
+                     f"{e['status']})")
+            theirs = e.get("replay", {}).get("objective_on_replay")
+            if ours is None or theirs is None:
+                out.append(f"  - vs {e['tool']}: {speed}; no replayed objective to compare")
+                continue
+            out.append(f"  - vs {e['tool']}: {speed}; optimum on the replay {ours:.5g} vs "
+                       f"{theirs:.5g}: {verdict(ours <= theirs)}")
+    return [*out, ""]
