@@ -196,6 +196,7 @@ def replay_peer(problem, result: dict) -> dict:
             "base_attitude_change": metrics["base_attitude_change"],
             "residual_vibration_energy": metrics["residual_vibration_energy"],
             "goal_error": metrics["goal_error"],
+            "peak_joint_rate": float(np.abs(np.asarray(result["qd"], dtype=float)).max()),
             "open_loop_active_deviation": float(np.abs(open_loop["q"] - np.asarray(
                 result["q"])).max()),
             "open_loop_goal_error": float(np.abs(open_loop["q"][-1] - problem.q_goal).max())}
@@ -256,7 +257,8 @@ def _planner_replay(plan) -> dict:
             "replay_deviation": plan.metrics["replay_deviation"],
             "base_attitude_change": plan.metrics["base_attitude_change"],
             "residual_vibration_energy": plan.metrics["residual_vibration_energy"],
-            "goal_error": plan.metrics["goal_error"]}
+            "goal_error": plan.metrics["goal_error"],
+            "peak_joint_rate": float(np.abs(plan.knots("qd")).max())}
 
 
 def _available(peer: str) -> bool:
@@ -305,8 +307,8 @@ def markdown(results: dict) -> str:
         lines += [f"## {label}: `{entry['case']}`", "",
                   "| tool | first [s] | repeat [s] | iterations | status | own objective | "
                   "J replayed | replay deviation | residual energy [J] | base attitude at T "
-                  "[rad] | open loop | repeat ratio |",
-                  "|---|---|---|---|---|---|---|---|---|---|---|---|"]
+                  "[rad] | peak joint rate [rad/s] | open loop | repeat ratio |",
+                  "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
         reference = entry.get("planner-refined", entry["planner"])  # the verified one
         planner_repeat = statistics.median(reference["repeat_s"])
         for key in ("planner", "planner-refined", *PEERS):
@@ -314,7 +316,7 @@ def markdown(results: dict) -> str:
             if e is None:
                 continue
             if "error" in e:
-                lines.append(f"| {e['tool']} | {e['error']} |" + " |" * 10)
+                lines.append(f"| {e['tool']} | {e['error']} |" + " |" * 11)
                 continue
             r = e.get("replay", {})
             repeat = statistics.median(e["repeat_s"])
@@ -327,7 +329,7 @@ def markdown(results: dict) -> str:
                 f"{e['status']} | {f(e['objective'], '.5g')} | "
                 f"{f(r.get('objective_on_replay'), '.5g')} | {f(r.get('replay_deviation'))} | "
                 f"{f(r.get('residual_vibration_energy'))} | "
-                f"{f(r.get('base_attitude_change'))} | "
+                f"{f(r.get('base_attitude_change'))} | {f(r.get('peak_joint_rate'))} | "
                 f"{f(r.get('open_loop_active_deviation'))} | "
                 f"{f(repeat / planner_repeat, '.2g')} |")
         lines.append("")
