@@ -456,6 +456,10 @@ class CollocationNLP:
         result = self.solver(x0=x0, p=scale, lbx=self.lbw, ubx=self.ubw, lbg=self.lbg,
                              ubg=self.ubg)
         stats = self.solver.stats()
+        if stats.get("return_status") == "Invalid_Option":  # e.g. an HSL solver, no library
+            raise InputError("IPOPT refused the options at run time (Invalid_Option; a linear "
+                             "solver whose library is missing?)", file=self.problem.case.label,
+                             field="solver.ipopt")
         return {"w": np.array(result["x"]).ravel(), "f": float(result["f"]) / scale,
                 "stats": {**stats, "objective_scale": scale},
                 "solve_time": time.perf_counter() - start}

@@ -9,6 +9,7 @@ from support import PROBLEMS
 
 import planner
 from planner.case import load_case
+from planner.errors import InputError
 from planner.integrate import dopri5
 from planner.nlp import CollocationNLP
 from planner.problem import build_problem
@@ -277,3 +278,15 @@ def test_free_base_plan_keeps_its_momentum():
     deviation = {k: v.metrics["replay_deviation"] for k, v in plans.items()}
     assert deviation[True] < 0.3 * deviation[False]
     assert plan.objective["total"] == pytest.approx(plans[False].objective["total"], rel=1e-4)
+
+
+@pytest.mark.skipif(__import__("ctypes.util").util.find_library("hsl") is not None,
+                    reason="an HSL library is installed here")
+def test_a_linear_solver_without_its_library_is_bad_input():
+    """IPOPT accepts ``linear_solver: ma27`` at construction and refuses it at run time
+    (Invalid_Option, with a garbage iteration count): bad input, not a failed solve."""
+    case = load_case(FLEX)
+    case.solver.ipopt = {"linear_solver": "ma27"}
+    with pytest.raises(InputError, match="Invalid_Option") as error:
+        planner.solve(case, quiet=True)
+    assert error.value.field == "solver.ipopt"
