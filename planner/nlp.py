@@ -233,8 +233,9 @@ class CollocationNLP:
         self.lbg, self.ubg = self._constraint_bounds(g_T.shape[0], (end.lower, end.upper))
         self._tau_fn = ca.Function("tau", [w], [b["tau"]])
 
-        # adaptive barrier updates: fewer iterations on 14 of the 16 library and benchmark cases
-        # and never a worse optimum (`planner bench solve`); a case may set "monotone"
+        # adaptive barrier updates: fewer iterations on 12 of the 14 cases of the ablation table
+        # of `planner bench solve` (equal on one), never a worse optimum; a case may set
+        # "monotone"
         options = {"ipopt.tol": 1e-8, "ipopt.max_iter": 1000, "ipopt.mu_strategy": "adaptive",
                    "ipopt.print_level": 0 if quiet else 5, "ipopt.sb": "yes",
                    "print_time": False}
