@@ -41,6 +41,12 @@ COMPILE_ABOVE = 40_000  # per-point derivative instructions above which "auto" c
 THREADS = max(1, min(2, os.cpu_count() or 1))
 
 
+def conserved_components(problem: PlanningProblem) -> list[tuple[int, int]]:
+    """The free-base momentum components the NLP keeps as rows (``conserved_momentum``), none
+    with a passive goal: the last knot's row would hold fixed values only."""
+    return [] if problem.p_goal is not None else problem.system.conserved_momentum()
+
+
 def _mapped(function: ca.Function, K: int) -> ca.Function:
     """``function`` over K points, on the machine's cores."""
     return function.map(K, "thread", THREADS) if THREADS > 1 else function.map(K)
@@ -163,9 +169,7 @@ class CollocationNLP:
         # count is unchanged, and the discrete plan then keeps the momentum the replay keeps:
         # with the velocity defects the quadrature error of the accelerations accumulated into
         # a momentum, and a drift of the base (P1, 50 intervals: 1.1e-4 -> 1.4e-5 rad, m).
-        # (not with a passive goal: the last knot's row would hold fixed values only, 0 = 0)
-        conserved = system.conserved_momentum() \
-            if conserve_momentum and problem.p_goal is None else []
+        conserved = conserved_components(problem) if conserve_momentum else []
         self.conserved = tuple(component for _, component in conserved)
         if conserved:
             replaced = {coordinate for coordinate, _ in conserved}

@@ -102,8 +102,9 @@ class PartitionedSystem:
         with no gravity component; the angular momentum about z with x, y and yaw free and no
         other rotation (the planar base: the locks of z, roll and pitch exert a force along z and
         moments about x, y only), or all of it with all six dofs free (uniform gravity has no
-        moment about the COM). Empty for other bases. Internal forces (passive joints, their
-        springs) leave h unchanged."""
+        moment about the COM). Other components are not claimed, even where conserved (those
+        coordinates keep their velocity defects); none for a flexible or fixed base. Internal
+        forces (passive joints, their springs) leave h unchanged."""
         if not self.has_free_base:
             return []
         gravity = np.asarray(self.model.gravity.linear)

@@ -165,16 +165,21 @@ def _every_term_case():
     return case
 
 
-@pytest.mark.parametrize("which", ["planar_3r", "every_term"])
+ALL_SCHEMES = (("hermite-simpson", "compressed"), ("hermite-simpson", "separated"),
+               ("trapezoidal", "compressed"))
+
+
+@pytest.mark.parametrize("which", ["planar_3r", "every_term", "spatial_7dof"])
 def test_structured_derivatives_match_casadi_ones(which):
-    """The scattered per-point Jacobian and Hessian equal CasADi's own on the whole graph."""
-    case = load_case(PROBLEMS / "free_floating/planar_3r.yaml") if which == "planar_3r" \
-        else _every_term_case()
+    """The scattered per-point Jacobian and Hessian equal CasADi's own on the whole graph
+    (spatial_7dof: all six momentum rows, in (roll, pitch, yaw) pairing)."""
+    case = _every_term_case() if which == "every_term" else load_case(
+        PROBLEMS / f"free_floating/{which}.yaml")
     system = build_system(case)
     problem = build_problem(case, system)
     rng = np.random.default_rng(3)
-    for method, midpoints in (("hermite-simpson", "compressed"),
-                              ("hermite-simpson", "separated"), ("trapezoidal", "compressed")):
+    schemes = ALL_SCHEMES if which != "spatial_7dof" else ALL_SCHEMES[::2]
+    for method, midpoints in schemes:
         transcription = make_transcription(method, 8)
         nlps = {d: CollocationNLP(problem, transcription, quiet=True, derivatives=d,
                                   compile=False, midpoints=midpoints)
@@ -280,8 +285,8 @@ def test_free_base_plan_keeps_its_momentum():
     assert plan.objective["total"] == pytest.approx(plans[False].objective["total"], rel=1e-4)
 
 
-@pytest.mark.skipif(__import__("ctypes.util").util.find_library("hsl") is not None,
-                    reason="an HSL library is installed here")
+@pytest.mark.skipif(any(__import__("ctypes.util").util.find_library(name)
+                        for name in ("hsl", "coinhsl")), reason="an HSL library is installed")
 def test_a_linear_solver_without_its_library_is_bad_input():
     """IPOPT accepts ``linear_solver: ma27`` at construction and refuses it at run time
     (Invalid_Option, with a garbage iteration count): bad input, not a failed solve."""
@@ -290,3 +295,27 @@ def test_a_linear_solver_without_its_library_is_bad_input():
     with pytest.raises(InputError, match="Invalid_Option") as error:
         planner.solve(case, quiet=True)
     assert error.value.field == "solver.ipopt"
+
+
+def test_a_moving_base_keeps_its_start_momentum():
+    """P1 from a drifting, turning base: every knot of the plan has the start momentum (non-zero,
+    set by the constraint bounds), and the replay agrees with the plan."""
+    case = load_case(PROBLEMS / "benchmarks/p1_planar_3r.yaml")
+    case.task.passive_start = planner.case.PassiveState(p=[0.1, -0.2, 0.3],
+                                                         pd=[0.01, -0.02, 0.03])
+    plan = planner.solve(case, quiet=True)
+    assert plan.verified
+    system = plan.problem.system
+    data = system.model.createData()
+
+    def momentum(p, q, pd, qd):
+        v = np.zeros(system.model.nv)
+        v[system.passive_index], v[system.active_index] = pd, qd
+        pin.computeCentroidalMomentum(system.model, data, system.full_configuration(p, q), v)
+        return data.hg.vector[[0, 1, 5]].copy()
+
+    start = momentum([0.1, -0.2, 0.3], case.task.start, [0.01, -0.02, 0.03], np.zeros(3))
+    assert np.abs(start).min() > 1e-2
+    knots = [momentum(*row) for row in zip(*(plan.knots(k) for k in ("p", "q", "pd", "qd")),
+                                           strict=True)]
+    np.testing.assert_allclose(knots, np.tile(start, (len(knots), 1)), atol=1e-9)

@@ -351,9 +351,16 @@ def _targets(results: dict) -> list[str]:
             out.append(f"- {label}: planner failed ({reference['error']})")
             continue
         repeat = statistics.median(reference["repeat_s"])
+        if label == "P1":
+            out.insert(4, f"planner's repeats include its warm start; the first of them also "
+                          f"computes the reactionless path the warm start starts from, once per "
+                          f"problem: {reference['repeat_s'][0]:.3f} s on P1 (median "
+                          f"{repeat:.3f} s).")
+            out.insert(5, "")
         ours = reference.get("replay", {}).get("objective_on_replay")
-        first = entry["planner"]["first_s"]
-        out.append(f"- {label}: first solve {first:.2f} s: {verdict(first < 1.5)}"
+        first, first_status = entry["planner"]["first_s"], entry["planner"]["first_status"]
+        out.append(f"- {label}: first solve {first:.2f} s, {first_status}: "
+                   f"{verdict(first < 1.5 and first_status in ('optimal', 'acceptable'))}"
                    if label != "P3" else
                    f"- {label}: repeat {repeat:.3f} s (< 1 s): {verdict(repeat < 1.0)}")
         for key, factor in (("crocoddyl-rk4", 2), ("crocoddyl-euler", 2), ("drake", 20)):

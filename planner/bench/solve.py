@@ -5,7 +5,8 @@
   wall time measured outside the process.
 - **repeat solve**: the same built NLP in one process, a fresh warm start each time (never the
   previous solution): median of ``repeats`` of (warm start + IPOPT); IPOPT alone and the replay
-  are reported too.
+  are reported too. The reactionless path a warm start starts from is computed once per problem
+  (the first repeat pays it; ``warm_start_first_s``).
 - **warm starts**: iterations of each warm start (reactionless, linear, none) per case.
 - **grid sweep**: the reference planar case over 25 ... 400 intervals: time per iteration.
 
@@ -73,10 +74,11 @@ def repeat_solves(case_path: Path, kinds=WARM_STARTS, repeats: int = 5) -> dict:
            "build_s": nlp.build_time, "compiled": nlp.compiled, "warm_starts": {}}
     for kind in kinds:
         spec = case.warm_start.model_copy(update={"kind": kind})
-        totals, ipopt, raw = [], [], None
+        totals, ipopt, raw, warm = [], [], None, []
         for _ in range(repeats):
             start = time.perf_counter()
             guess = initial_guess(nlp, spec)
+            warm.append(guess["time_s"])
             raw = nlp.solve(guess.pop("w"))
             totals.append(time.perf_counter() - start)
             ipopt.append(raw["solve_time"])
@@ -84,6 +86,7 @@ def repeat_solves(case_path: Path, kinds=WARM_STARTS, repeats: int = 5) -> dict:
         stats = raw["stats"]
         out["warm_starts"][kind] = {
             "repeat_s": statistics.median(totals), "ipopt_s": statistics.median(ipopt),
+            "warm_start_first_s": warm[0], "warm_start_s": statistics.median(warm),
             "iterations": plan.iterations, "status": plan.status,
             "ms_per_iteration": 1e3 * statistics.median(ipopt) / max(plan.iterations, 1),
             "replay_s": plan.replay_time_s, "objective": plan.objective["total"],
@@ -127,7 +130,7 @@ def ablation(case_path: Path) -> dict:
     velocity-defect one only where the base conserves momentum): IPOPT iterations and time,
     status, replay deviation, objective; default warm start."""
     from planner.case import load_case
-    from planner.nlp import CollocationNLP
+    from planner.nlp import CollocationNLP, conserved_components
     from planner.problem import build_problem
     from planner.solver import initial_guess, make_plan, verify
     from planner.system import build_system
@@ -139,7 +142,7 @@ def ablation(case_path: Path) -> dict:
     transcription = make_transcription(case.transcription.method, case.transcription.intervals)
     out = {"intervals": transcription.intervals, "variants": {}}
     for name, (arguments, ipopt) in VARIANTS.items():
-        if "conserve_momentum" in arguments and not system.conserved_momentum():
+        if "conserve_momentum" in arguments and not conserved_components(problem):
             continue
         nlp = CollocationNLP(problem, transcription, ipopt={**case.solver.ipopt, **ipopt},
                              quiet=True, derivatives=case.solver.derivatives,
@@ -251,7 +254,9 @@ def markdown(results: dict, quick: bool) -> str:
         "**first** = a fresh process with an empty compile cache, from the case file to the "
         "verified plan, everything included (imports, symbolic functions, compile where the "
         "case's `solver.compile` asks for it, warm start, IPOPT, replay). **repeat** = the same "
-        "built NLP with a fresh default warm start (median; warm start + IPOPT; the replay is "
+        "built NLP with a fresh default warm start (median; warm start + IPOPT; the "
+        "reactionless path it starts from is computed once per problem, in the first repeat; "
+        "the replay is "
         "listed apart). Iterations and status are IPOPT's and the replay's verdict.",
         "",
         "| case | N | first [s] | repeat [s] | IPOPT [s] | iterations | ms/iteration "
