@@ -155,10 +155,22 @@ def build(spec: dict, integrator: str = "rk4"):
     return system, problem, x0, nu, how
 
 
-def _initial_guess(problem, x0, N, nu):
-    xs = [x0.copy() for _ in range(N + 1)]
-    us = [np.zeros(nu) for _ in range(N)]
-    return xs, us
+def _initial_guess(spec: dict, system, x0, nu):
+    """The same guess as Drake's and planner's ``linear``: the active coordinates straight from
+    start to goal with their constant rates, the passive ones held at their start, zero
+    controls. (From the start state held, FDDP took 2-30x longer and, with RK4 on P1, found a
+    motion that exploits its 0.1 s step: joint rates of 16 rad/s.)"""
+    N, T = int(spec["intervals"]), float(spec["duration"])
+    nv = system.model.nv
+    Q = system.active_index
+    q0, qT = np.asarray(spec["q_start"], dtype=float), np.asarray(spec["q_goal"], dtype=float)
+    xs = []
+    for k in range(N + 1):
+        x = x0.copy()
+        x[Q] = q0 + (k / N) * (qT - q0)
+        x[nv + Q] = (qT - q0) / T
+        xs.append(x)
+    return xs, [np.zeros(nu) for _ in range(N)]
 
 
 def solve(spec: dict, repeats: int = 5, integrator: str = "rk4") -> dict:
@@ -171,7 +183,7 @@ def solve(spec: dict, repeats: int = 5, integrator: str = "rk4") -> dict:
     N = int(spec["intervals"])
     times, converged = [], False
     for _ in range(max(1, repeats)):
-        xs, us = _initial_guess(problem, x0, N, nu)
+        xs, us = _initial_guess(spec, system, x0, nu)
         start = time.perf_counter()
         converged = solver.solve(xs, us, 1000, False)
         times.append(time.perf_counter() - start)

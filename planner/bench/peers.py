@@ -8,8 +8,8 @@ run on one machine:
   measured outside the process);
 - **repeat solve**: the median of 5 solves of the same built problem, each from the same fresh
   initial guess (planner: the case's warm start, computed in each repeat from the reactionless
-  path the problem computes once; Crocoddyl: the start state held,
-  zero torques; Drake: straight-line states, zero inputs), never the previous solution;
+  path the problem computes once; Crocoddyl and Drake: straight-line active states with their
+  constant rates, passive ones held, zero inputs), never the previous solution;
 - iterations, each tool's own objective, and **planner's objective evaluated on the replay**
   of every solution (the peers' active trajectories prescribed through a cubic Hermite
   interpolant of their knot positions and rates, the passive rows integrated by planner's
@@ -294,14 +294,15 @@ def markdown(results: dict) -> str:
         "compilation, solve); **repeat** = median of 5 solves of the built problem from the "
         "same fresh initial guess (planner: its case's warm start, included in the time; the "
         "reactionless path it starts from is computed once per problem, in the first repeat, "
-        "like the per-point derivatives once per system). **J replayed** = planner's objective "
-        "of the case evaluated on planner's independent replay of each tool's solution (active "
-        "trajectory prescribed through a cubic Hermite interpolant of its knots); **replay "
-        "deviation** = how far the tool's own base trajectory is from that replay; **open "
-        "loop** = the tool's torques replayed through `pin.aba`, largest active deviation from "
-        "its own trajectory. **repeat ratio** = repeat time over planner's (its verified row: "
-        "where the case's grid is too coarse to verify, planner is also run on the grid "
-        "`--refine` reaches).",
+        "like the per-point derivatives once per system; Crocoddyl and Drake: the active "
+        "coordinates straight from start to goal with their constant rates, passive ones held, "
+        "zero inputs). **J replayed** = planner's objective of the case evaluated on planner's "
+        "independent replay of each tool's solution (active trajectory prescribed through a "
+        "cubic Hermite interpolant of its knots); **replay deviation** = how far the tool's own"
+        " base trajectory is from that replay; **open loop** = the tool's torques replayed "
+        "through `pin.aba`, largest active deviation from its own trajectory. **repeat ratio** "
+        "= repeat time over planner's (its verified row: where the case's grid is too coarse to"
+        " verify, planner is also run on the grid `--refine` reaches).",
         ""]
     for label, entry in results["problems"].items():
         lines += [f"## {label}: `{entry['case']}`", "",
