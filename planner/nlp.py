@@ -37,6 +37,8 @@ from planner.errors import InputError
 from planner.problem import PlanningProblem
 from planner.transcription import Trajectory, Transcription
 
+WARM_START = {"ipopt.warm_start_init_point": "yes", "ipopt.warm_start_bound_push": 1e-6,
+              "ipopt.warm_start_mult_bound_push": 1e-6}
 COMPILE_ABOVE = 40_000  # per-point derivative instructions above which "auto" compiles
 THREADS = max(1, min(2, os.cpu_count() or 1))
 
@@ -237,11 +239,12 @@ class CollocationNLP:
         self.lbg, self.ubg = self._constraint_bounds(g_T.shape[0], (end.lower, end.upper))
         self._tau_fn = ca.Function("tau", [w], [b["tau"]])
 
-        # adaptive barrier updates: fewer iterations on 12 of the 14 cases of the ablation table
-        # of `planner bench solve` (equal on one), never a worse optimum; a case may set
-        # "monotone"
+        # adaptive barrier updates, and IPOPT started at the warm start as given (pushed 1e-6,
+        # not 1e-2, into the bounds): see the ablation table of `planner bench solve` for what
+        # each buys; a case may override either. Without a guess (warm start "none") the
+        # default start is used (``WARM_START`` dropped).
         options = {"ipopt.tol": 1e-8, "ipopt.max_iter": 1000, "ipopt.mu_strategy": "adaptive",
-                   "ipopt.print_level": 0 if quiet else 5, "ipopt.sb": "yes",
+                   **WARM_START, "ipopt.print_level": 0 if quiet else 5, "ipopt.sb": "yes",
                    "print_time": False}
         for key, value in (ipopt or {}).items():
             options[f"ipopt.{key}"] = value
@@ -253,6 +256,8 @@ class CollocationNLP:
             options.update(self._structured(quadratic, point_rows, u, end))
         else:
             options["expand"] = True
+        self._nlp, self._options, self._cold = nlp, options, None
+        self._user_options = {f"ipopt.{k}" for k in (ipopt or {})}
         try:
             self.solver = ca.nlpsol("planner", "ipopt", nlp, options)
         except RuntimeError as error:
@@ -458,9 +463,9 @@ class CollocationNLP:
         start = time.perf_counter()
         x0 = np.clip(np.zeros(self.layout.size) if guess is None else guess, self.lbw, self.ubw)
         scale = self.objective_scale()
-        result = self.solver(x0=x0, p=scale, lbx=self.lbw, ubx=self.ubw, lbg=self.lbg,
-                             ubg=self.ubg)
-        stats = self.solver.stats()
+        solver = self.solver if guess is not None else self._cold_solver()
+        result = solver(x0=x0, p=scale, lbx=self.lbw, ubx=self.ubw, lbg=self.lbg, ubg=self.ubg)
+        stats = solver.stats()
         if stats.get("return_status") == "Invalid_Option":  # e.g. an HSL solver, no library
             raise InputError("IPOPT refused the options at run time (Invalid_Option; a linear "
                              "solver whose library is missing?)", file=self.problem.case.label,
@@ -468,6 +473,15 @@ class CollocationNLP:
         return {"w": np.array(result["x"]).ravel(), "f": float(result["f"]) / scale,
                 "stats": {**stats, "objective_scale": scale},
                 "solve_time": time.perf_counter() - start}
+
+    def _cold_solver(self) -> ca.Function:
+        """The solver without the warm-start options (built on first use): IPOPT's own
+        initialization for a start that is no guess."""
+        if self._cold is None:
+            options = {k: v for k, v in self._options.items()
+                       if k not in WARM_START or k in self._user_options}
+            self._cold = ca.nlpsol("planner", "ipopt", self._nlp, options)
+        return self._cold
 
     def guess_from(self, traj: Trajectory, tau: np.ndarray, wrench: np.ndarray | None, T: float,
                    p_eq: np.ndarray | None) -> np.ndarray:

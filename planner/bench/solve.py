@@ -122,6 +122,7 @@ VARIANTS = {  # name -> (CollocationNLP keyword arguments, IPOPT options)
     "default": ({}, {}),
     "velocity defects": ({"conserve_momentum": False}, {}),  # no free-base momentum rows
     "monotone barrier": ({}, {"mu_strategy": "monotone"}),
+    "IPOPT's own start": ({}, {"warm_start_init_point": "no"}),  # the guess pushed 1e-2 in
 }
 
 
@@ -301,7 +302,9 @@ def markdown(results: dict, quick: bool) -> str:
               "Each case solved by the default NLP and by variants of it, one change each "
               "(default warm start): **velocity defects** = without the free-base momentum rows "
               "(7) (the base velocity defects instead; free bases only); **monotone barrier** = "
-              "IPOPT's `mu_strategy: monotone` instead of the default `adaptive`.", "",
+              "IPOPT's `mu_strategy: monotone` instead of the default `adaptive`; **IPOPT's own "
+              "start** = `warm_start_init_point: no` (IPOPT moves the warm start 1e-2 into its "
+              "bounds instead of 1e-6).", "",
               "| case | N | variant | iterations | IPOPT [s] | status | replay deviation | "
               "objective |", "|---|---|---|---|---|---|---|---|"]
     for name, c in results.get("ablation", {}).items():

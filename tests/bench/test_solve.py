@@ -9,10 +9,10 @@ from planner.bench.solve import ablation, markdown
 
 def test_ablation_solves_each_variant_that_applies():
     flexible = ablation(PROBLEMS / "flexible_base/flexible_2r.yaml")
-    assert set(flexible["variants"]) == {"default", "monotone barrier"}  # no free base
+    assert set(flexible["variants"]) == {"default", "monotone barrier", "IPOPT's own start"}
     entry = ablation(PROBLEMS / "free_floating/planar_3r_reactionless.yaml")
     variants = entry["variants"]
-    assert set(variants) == {"default", "velocity defects", "monotone barrier"}
+    assert set(variants) == {"default", "velocity defects", "monotone barrier", "IPOPT's own start"}
     assert all(v["status"] == "optimal" for v in variants.values())
     assert variants["default"]["replay_deviation"] < variants["velocity defects"][
         "replay_deviation"]
