@@ -17,7 +17,4 @@ objective:
   residual_vibration: 1.0
   effort: 1.0e-3
 limits: {torque: 5.0, velocity: none}    # as the reference problem: no joint velocity limit
-# The reactionless law stalls at 28% of the way here; from that guess IPOPT lands in a worse
-# local optimum (J = 7.2e-4) than from the straight line (J = 5.4e-4).
-warm_start: linear
 transcription: {method: hermite-simpson, intervals: 50}
