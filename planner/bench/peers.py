@@ -352,12 +352,6 @@ def _targets(results: dict) -> list[str]:
             out.append(f"- {label}: planner failed ({reference['error']})")
             continue
         repeat = statistics.median(reference["repeat_s"])
-        if label == "P1":
-            out.insert(4, f"planner's repeats include its warm start; the first of them also "
-                          f"computes the reactionless path the warm start starts from, once per "
-                          f"problem: {reference['repeat_s'][0]:.3f} s on P1 (median "
-                          f"{repeat:.3f} s).")
-            out.insert(5, "")
         ours = reference.get("replay", {}).get("objective_on_replay")
         first, first_status = entry["planner"]["first_s"], entry["planner"]["first_status"]
         out.append(f"- {label}: first solve {first:.2f} s, {first_status}: "
@@ -379,4 +373,11 @@ def _targets(results: dict) -> list[str]:
                 continue
             out.append(f"  - vs {e['tool']}: {speed}; optimum on the replay {ours:.5g} vs "
                        f"{theirs:.5g}: {verdict(ours <= theirs)}")
-    return [*out, ""]
+    firsts = ", ".join(
+        f"{label} {e['repeat_s'][0]:.3f} s (median {statistics.median(e['repeat_s']):.3f} s)"
+        for label, entry in results["problems"].items()
+        if "error" not in (e := entry.get("planner-refined", entry["planner"])))
+    out += ["", "planner's repeats include its warm start; the first repeat of each problem also "
+            f"computes the reactionless path the warm start starts from (once per problem): "
+            f"{firsts}.", ""]
+    return out

@@ -35,7 +35,7 @@ def test_targets_are_judged_on_the_numbers():
            "0.036 vs 0.03: **missed**" in targets
     assert "vs drake: 15x faster (target 20x): **missed**" in targets
     assert "the target does not apply (Drake did not converge: Max iteration exceeded)" in targets
-    assert "0.200 s on P1" in targets  # the first repeat, disclosed
+    assert "P1 0.200 s (median 0.200 s)" in targets  # the first repeat, disclosed
 
 
 def test_an_unverified_first_solve_misses_the_first_solve_target():
