@@ -257,6 +257,20 @@ def test_solve_problem_reuses_the_problem():
     assert first.objective["total"] == pytest.approx(second.objective["total"], rel=1e-12)
 
 
+def _planar_momentum(system, p, q, pd, qd) -> np.ndarray:
+    """[P_x, P_y, L_z] (about the COM) of a state, by numeric Pinocchio."""
+    v = np.zeros(system.model.nv)
+    v[system.passive_index], v[system.active_index] = pd, qd
+    data = system.model.createData()
+    pin.computeCentroidalMomentum(system.model, data, system.full_configuration(p, q), v)
+    return data.hg.vector[[0, 1, 5]].copy()
+
+
+def _knot_momenta(plan) -> np.ndarray:
+    knots = zip(*(plan.knots(k) for k in ("p", "q", "pd", "qd")), strict=True)
+    return np.array([_planar_momentum(plan.problem.system, *row) for row in knots])
+
+
 def test_free_base_plan_keeps_its_momentum():
     """P1 (free-floating, 50 intervals): with the momentum rows the planned momentum is the start
     one at every knot, and the replay agrees with the plan better than with velocity defects
@@ -272,14 +286,7 @@ def test_free_base_plan_keeps_its_momentum():
         plans[conserve] = verify(make_plan(nlp, nlp.solve(guess.pop("w")), guess))
         assert nlp.conserved == ((0, 1, 5) if conserve else ())
     plan = plans[True]
-    data = system.model.createData()
-    momentum = []
-    for p, q, pd, qd in zip(*(plan.knots(k) for k in ("p", "q", "pd", "qd")), strict=True):
-        v = np.zeros(system.model.nv)
-        v[system.passive_index], v[system.active_index] = pd, qd
-        pin.computeCentroidalMomentum(system.model, data, system.full_configuration(p, q), v)
-        momentum.append(data.hg.vector[[0, 1, 5]].copy())
-    np.testing.assert_allclose(momentum, 0.0, atol=1e-10)  # from rest: zero
+    np.testing.assert_allclose(_knot_momenta(plan), 0.0, atol=1e-10)  # from rest: zero
     deviation = {k: v.metrics["replay_deviation"] for k, v in plans.items()}
     assert deviation[True] < 0.3 * deviation[False]
     assert plan.objective["total"] == pytest.approx(plans[False].objective["total"], rel=1e-4)
@@ -305,17 +312,8 @@ def test_a_moving_base_keeps_its_start_momentum():
                                                          pd=[0.01, -0.02, 0.03])
     plan = planner.solve(case, quiet=True)
     assert plan.verified
-    system = plan.problem.system
-    data = system.model.createData()
-
-    def momentum(p, q, pd, qd):
-        v = np.zeros(system.model.nv)
-        v[system.passive_index], v[system.active_index] = pd, qd
-        pin.computeCentroidalMomentum(system.model, data, system.full_configuration(p, q), v)
-        return data.hg.vector[[0, 1, 5]].copy()
-
-    start = momentum([0.1, -0.2, 0.3], case.task.start, [0.01, -0.02, 0.03], np.zeros(3))
+    start = _planar_momentum(plan.problem.system, [0.1, -0.2, 0.3], case.task.start,
+                             [0.01, -0.02, 0.03], np.zeros(3))
     assert np.abs(start).min() > 1e-2
-    knots = [momentum(*row) for row in zip(*(plan.knots(k) for k in ("p", "q", "pd", "qd")),
-                                           strict=True)]
+    knots = _knot_momenta(plan)
     np.testing.assert_allclose(knots, np.tile(start, (len(knots), 1)), atol=1e-9)

@@ -123,22 +123,13 @@ print(json.dumps({"status": plan.status, "iterations": plan.iterations}))
 
 
 def planner_entry(path: Path, repeats: int, intervals: int | None = None) -> dict:
-    from planner.case import load_case
-    from planner.nlp import CollocationNLP
-    from planner.problem import build_problem
+    from planner.bench.solve import case_nlp, load_problem
     from planner.solver import initial_guess, make_plan, verify
-    from planner.system import build_system
-    from planner.transcription import make_transcription
 
     first_wall, first, error = _fresh_process(["-c", _PLANNER_FIRST, str(path),
                                                str(intervals or 0)])
-    case = load_case(path)
-    if intervals:
-        case.transcription.intervals = intervals
-    problem = build_problem(case, build_system(case))
-    transcription = make_transcription(case.transcription.method, case.transcription.intervals)
-    nlp = CollocationNLP(problem, transcription, ipopt=case.solver.ipopt, quiet=True,
-                         derivatives=case.solver.derivatives, compile=case.solver.compile)
+    case, problem, transcription = load_problem(path, intervals)
+    nlp = case_nlp(case, problem, transcription)
     times, raw, guess = [], None, None
     for _ in range(repeats):
         start = time.perf_counter()

@@ -55,21 +55,37 @@ def first_solve(case: Path) -> dict:
     return {"wall_s": wall, **json.loads(out.stdout.strip().splitlines()[-1])}
 
 
-def repeat_solves(case_path: Path, kinds=WARM_STARTS, repeats: int = 5) -> dict:
-    """Per warm start: median (warm start + IPOPT) over ``repeats`` on one built NLP."""
+def load_problem(case_path: Path, intervals: int | None = None):
+    """(case, problem, transcription) of a case file, on ``intervals`` if given."""
     from planner.case import load_case
-    from planner.nlp import CollocationNLP
     from planner.problem import build_problem
-    from planner.solver import initial_guess, make_plan, verify
     from planner.system import build_system
     from planner.transcription import make_transcription
 
     case = load_case(case_path)
-    system = build_system(case)
-    problem = build_problem(case, system)
-    transcription = make_transcription(case.transcription.method, case.transcription.intervals)
-    nlp = CollocationNLP(problem, transcription, ipopt=case.solver.ipopt, quiet=True,
-                         derivatives=case.solver.derivatives, compile=case.solver.compile)
+    if intervals:
+        case.transcription.intervals = intervals
+    problem = build_problem(case, build_system(case))
+    return case, problem, make_transcription(case.transcription.method,
+                                             case.transcription.intervals)
+
+
+def case_nlp(case, problem, transcription, ipopt: dict | None = None, **arguments):
+    """The quiet CollocationNLP of a case with its own solver settings (IPOPT options
+    ``ipopt`` on top of the case's)."""
+    from planner.nlp import CollocationNLP
+
+    return CollocationNLP(problem, transcription, ipopt={**case.solver.ipopt, **(ipopt or {})},
+                          quiet=True, derivatives=case.solver.derivatives,
+                          compile=case.solver.compile, **arguments)
+
+
+def repeat_solves(case_path: Path, kinds=WARM_STARTS, repeats: int = 5) -> dict:
+    """Per warm start: median (warm start + IPOPT) over ``repeats`` on one built NLP."""
+    from planner.solver import initial_guess, make_plan, verify
+
+    case, problem, transcription = load_problem(case_path)
+    nlp = case_nlp(case, problem, transcription)
     out = {"intervals": transcription.intervals, "method": transcription.name,
            "build_s": nlp.build_time, "compiled": nlp.compiled, "warm_starts": {}}
     for kind in kinds:
@@ -130,24 +146,15 @@ def ablation(case_path: Path) -> dict:
     """The case solved by the default NLP and by each variant that applies to it (the
     velocity-defect one only where the base conserves momentum): IPOPT iterations and time,
     status, replay deviation, objective; default warm start."""
-    from planner.case import load_case
-    from planner.nlp import CollocationNLP, conserved_components
-    from planner.problem import build_problem
+    from planner.nlp import conserved_components
     from planner.solver import initial_guess, make_plan, verify
-    from planner.system import build_system
-    from planner.transcription import make_transcription
 
-    case = load_case(case_path)
-    system = build_system(case)
-    problem = build_problem(case, system)
-    transcription = make_transcription(case.transcription.method, case.transcription.intervals)
+    case, problem, transcription = load_problem(case_path)
     out = {"intervals": transcription.intervals, "variants": {}}
     for name, (arguments, ipopt) in VARIANTS.items():
         if "conserve_momentum" in arguments and not conserved_components(problem):
             continue
-        nlp = CollocationNLP(problem, transcription, ipopt={**case.solver.ipopt, **ipopt},
-                             quiet=True, derivatives=case.solver.derivatives,
-                             compile=case.solver.compile, **arguments)
+        nlp = case_nlp(case, problem, transcription, ipopt, **arguments)
         guess = initial_guess(nlp, case.warm_start)
         raw = nlp.solve(guess.pop("w"))
         plan = verify(make_plan(nlp, raw, guess))
