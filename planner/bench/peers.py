@@ -11,11 +11,22 @@ run on one machine:
   path the problem computes once; Crocoddyl and Drake: straight-line active states with their
   constant rates, passive ones held, zero inputs), never the previous solution;
 - iterations, each tool's own objective, and **planner's objective evaluated on the replay**
-  of every solution (the peers' active trajectories prescribed through a cubic Hermite
-  interpolant of their knot positions and rates, the passive rows integrated by planner's
-  independent integrator), with the replayed terminal base disturbance / residual energy and
-  how far each tool's own passive trajectory is from that replay. Each peer's torques are also
-  replayed open loop (``pin.aba``; Crocoddyl's zero-order hold, Drake's first-order hold).
+  of every solution (the peers' active trajectories prescribed through the cubic spline of
+  their knot positions, clamped to their own end rates; the passive rows integrated by
+  planner's independent integrator), with the replayed terminal base disturbance / residual
+  energy and how far each tool's own passive trajectory is from that replay. Each peer's
+  torques are also replayed open loop (``pin.aba``; Crocoddyl's zero-order hold, Drake's
+  first-order hold).
+- a Crocoddyl plan that fails the replay check planner's plans pass (its own base trajectory
+  further than the case's ``solver.replay_tolerance`` from the replay) is solved again on
+  doubled grids, up to ``REFINE_UP_TO`` intervals, until one passes: the time a correct plan
+  costs with that tool.
+
+The spline, not a Hermite interpolant of the knot rates: a tool's knot rates need not be the
+derivative of any smooth motion through its knot positions. Crocoddyl's (symplectic) Euler
+step has q_{k+1} = q_k + h v_{k+1}, and the cubic Hermite through those knots and rates
+accelerates at 4 a_k and -2 a_k at an interval's ends instead of a_k: P2's Euler effort came
+out 5.7x too large on the replay (0.00354 instead of 0.00062), more so on finer grids.
 
 Writes ``results/PEERS.md`` and ``results/peers.json``. The peers are an optional extra
 (``pip install -e '.[peers]'``), never a runtime dependency.
@@ -37,6 +48,7 @@ import numpy as np
 PROBLEMS = {"P1": "problems/benchmarks/p1_planar_3r.yaml",
             "P2": "problems/benchmarks/p2_flexible_2r.yaml",
             "P3": "problems/benchmarks/p3_spatial_7dof.yaml"}
+REFINE_UP_TO = 800  # intervals: the finest grid a failing Crocoddyl plan is solved again on
 # tool -> (module, extra arguments)
 PEERS = {"crocoddyl-rk4": ("planner.bench.peer_crocoddyl", ["rk4"]),
          "crocoddyl-euler": ("planner.bench.peer_crocoddyl", ["euler"]),
@@ -99,6 +111,45 @@ class HermiteMotion:
         return pos, vel, acc
 
 
+def spline_rates(t, q, rate_start, rate_end) -> np.ndarray:
+    """The knot rates of the C2 cubic spline through the knots (t_k, q_k) (rows = knots) with
+    the end rates given (clamped): for the interior knots,
+    h_k m_{k-1} + 2 (h_{k-1} + h_k) m_k + h_{k-1} m_{k+1}
+        = 3 (h_k (q_k - q_{k-1}) / h_{k-1} + h_{k-1} (q_{k+1} - q_k) / h_k),
+    solved by the Thomas algorithm (tridiagonal, diagonally dominant)."""
+    t = np.asarray(t, dtype=float)
+    q = np.asarray(q, dtype=float).reshape(len(t), -1)
+    rates = np.empty_like(q)
+    rates[0], rates[-1] = rate_start, rate_end
+    n = len(t) - 1
+    if n < 2:
+        return rates
+    h = np.diff(t)
+    slope = np.diff(q, axis=0) / h[:, None]
+    lower, upper = h[1:], h[:-1]  # coefficients of m_{k-1} and m_{k+1}, k = 1 .. n-1
+    diagonal = 2.0 * (h[:-1] + h[1:])
+    rhs = 3.0 * (h[1:, None] * slope[:-1] + h[:-1, None] * slope[1:])
+    rhs[0] -= lower[0] * rates[0]
+    rhs[-1] -= upper[-1] * rates[-1]
+    c, d = np.empty(n - 1), np.empty_like(rhs)
+    c[0], d[0] = upper[0] / diagonal[0], rhs[0] / diagonal[0]
+    for k in range(1, n - 1):
+        pivot = diagonal[k] - lower[k] * c[k - 1]
+        c[k] = upper[k] / pivot
+        d[k] = (rhs[k] - lower[k] * d[k - 1]) / pivot
+    rates[n - 1] = d[-1]
+    for k in range(n - 3, -1, -1):
+        rates[k + 1] = d[k] - c[k] * rates[k + 2]
+    return rates
+
+
+def knot_spline(t, q, qd) -> HermiteMotion:
+    """A tool's active motion for the replay: the cubic spline through its knot positions,
+    clamped to its own start and end rates."""
+    qd = np.asarray(qd, dtype=float).reshape(len(t), -1)
+    return HermiteMotion(t, q, spline_rates(t, q, qd[0], qd[-1]))
+
+
 def _fresh_process(args: list[str]) -> tuple[float, dict | None, str]:
     with tempfile.TemporaryDirectory() as cache:
         env = {**os.environ, "PLANNER_CACHE": cache}
@@ -158,6 +209,39 @@ def peer_entry(name: str, spec: dict, spec_path: Path, repeats: int) -> dict:
             "objective": result["objective"], "result": result}
 
 
+def refined_peer_entry(name: str, spec: dict, problem, tolerance: float, folder: Path,
+                       repeats: int) -> dict:
+    """A peer whose plan fails the replay check, solved again on doubled grids (one solve
+    each) until its plan passes, then timed there like on the case's grid."""
+    import importlib
+
+    module, extra = PEERS[name]
+    sweep, intervals = [], int(spec["intervals"])
+    while intervals < REFINE_UP_TO:
+        intervals = min(2 * intervals, REFINE_UP_TO)
+        print(f"  {name} on {intervals} intervals ...", flush=True)
+        result = importlib.import_module(module).solve({**spec, "intervals": intervals}, 1,
+                                                       *extra)
+        replay = replay_peer(problem, result)
+        sweep.append({"intervals": intervals, "solve_s": result["solve_s"][0],
+                      "status": result["status"], "iterations": result["iterations"],
+                      "replay_deviation": replay["replay_deviation"],
+                      "objective_on_replay": replay["objective_on_replay"]})
+        if result["success"] and replay["replay_deviation"] <= tolerance:
+            refined = {**spec, "intervals": intervals}
+            path = folder / f"{spec['name']}-{name}-{intervals}.json"
+            path.write_text(json.dumps(refined))
+            entry = peer_entry(name, refined, path, repeats)
+            if "result" in entry:
+                entry["replay"] = replay_peer(problem, entry.pop("result"))
+            entry["tool"] = f"{entry['tool']} (N = {intervals})"
+            return {**entry, "intervals": intervals, "sweep": sweep}
+    last = sweep[-1]
+    return {"tool": f"{name} (refined)", "sweep": sweep,
+            "error": f"no grid up to {REFINE_UP_TO} intervals passes the replay check "
+                     f"(deviation {last['replay_deviation']:.2g} at {last['intervals']})"}
+
+
 def replay_peer(problem, result: dict) -> dict:
     """A peer's solution through planner's replay: kinematic (Hermite) and torque-driven."""
     from planner.compare import objective_on_replay
@@ -165,7 +249,7 @@ def replay_peer(problem, result: dict) -> dict:
 
     system = problem.system
     t = np.asarray(result["t"], dtype=float)
-    motion = HermiteMotion(t, result["q"], result["qd"])
+    motion = knot_spline(t, result["q"], result["qd"])
     replay = replay_motion(system, motion, float(t[-1]), problem.p_start, problem.pd_start)
     own_p = np.asarray(result["p"], dtype=float).reshape(len(t), -1)
     at_knots = np.array([np.interp(t, replay.t, replay.p[:, j]) for j in range(system.m)]).T
@@ -225,13 +309,19 @@ def run(out_dir: str | Path = "results", repeats: int = 5, root: Path | None = N
                 spec = spec_from_case(path)
                 spec_path = Path(tmp) / f"{label}.json"
                 spec_path.write_text(json.dumps(spec))
+                tolerance = problem.case.solver.replay_tolerance
                 for peer in peers:
                     print(f"{label}: {peer} ...", flush=True)
                     e = peer_entry(peer, spec, spec_path, repeats)
                     if "result" in e:
                         e["replay"] = replay_peer(problem, e.pop("result"))
                     entry[peer] = e
-            results["problems"][label] = {"case": rel, **entry}
+                    deviation = e.get("replay", {}).get("replay_deviation", 0.0)
+                    if peer.startswith("crocoddyl") and deviation > tolerance:
+                        entry[f"{peer}-refined"] = refined_peer_entry(
+                            peer, spec, problem, tolerance, Path(tmp), repeats)
+            results["problems"][label] = {"case": rel, "replay_tolerance":
+                                          problem.case.solver.replay_tolerance, **entry}
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     (out / "peers.json").write_text(json.dumps(results, indent=1, default=float) + "\n")
@@ -289,11 +379,17 @@ def markdown(results: dict) -> str:
         "coordinates straight from start to goal with their constant rates, passive ones held, "
         "zero inputs). **J replayed** = planner's objective of the case evaluated on planner's "
         "independent replay of each tool's solution (active trajectory prescribed through a "
-        "cubic Hermite interpolant of its knots); **replay deviation** = how far the tool's own"
+        "cubic spline through its knot positions, clamped to its end rates); **replay "
+        "deviation** = how far the tool's own"
         " base trajectory is from that replay; **open loop** = the tool's torques replayed "
         "through `pin.aba`, largest active deviation from its own trajectory. **repeat ratio** "
         "= repeat time over planner's (its verified row: where the case's grid is too coarse to"
-        " verify, planner is also run on the grid `--refine` reaches).",
+        " verify, planner is also run on the grid `--refine` reaches). A Crocoddyl row marked "
+        "(N = n) is that peer on the first doubled grid where its plan passes the replay check "
+        "(its base trajectory within the case's `solver.replay_tolerance` of the replay). The "
+        "replay follows a peer's knot positions, not a Hermite interpolant of its knot rates: "
+        "an Euler step's rates are not the derivative of any smooth motion through its knots, "
+        "and that interpolant accelerates at 4x and -2x the step's acceleration.",
         ""]
     for label, entry in results["problems"].items():
         lines += [f"## {label}: `{entry['case']}`", "",
@@ -303,7 +399,7 @@ def markdown(results: dict) -> str:
                   "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
         reference = entry.get("planner-refined", entry["planner"])  # the verified one
         planner_repeat = statistics.median(reference["repeat_s"])
-        for key in ("planner", "planner-refined", *PEERS):
+        for key in ("planner", "planner-refined", *_with_refined(PEERS)):
             e = entry.get(key)
             if e is None:
                 continue
@@ -325,7 +421,19 @@ def markdown(results: dict) -> str:
                 f"{f(r.get('open_loop_active_deviation'))} | "
                 f"{f(repeat / planner_repeat, '.2g')} |")
         lines.append("")
+        for peer in PEERS:
+            sweep = entry.get(f"{peer}-refined", {}).get("sweep")
+            if sweep:
+                steps = "; ".join(
+                    f"N = {r['intervals']}: deviation {r['replay_deviation']:.2g}, J replayed "
+                    f"{r['objective_on_replay']:.5g}, {r['solve_s']:.3f} s, {r['status']}"
+                    for r in sweep)
+                lines += [f"{peer} on finer grids (one solve each): {steps}.", ""]
     return "\n".join(lines + _targets(results))
+
+
+def _with_refined(peers) -> list[str]:
+    return [key for peer in peers for key in (peer, f"{peer}-refined")]
 
 
 def _targets(results: dict) -> list[str]:
@@ -336,7 +444,11 @@ def _targets(results: dict) -> list[str]:
     out = ["## Targets", "",
            "Repeat solve at least 2x faster than Crocoddyl and 20x faster than Drake + IPOPT "
            "where Drake converges; first solve under 1.5 s; planner's optimum at least as good "
-           "as each peer's, both evaluated on the replay; P3 repeat under 1 s.", ""]
+           "as each peer's, both evaluated on the replay; P3 repeat under 1 s. Where a "
+           "Crocoddyl plan fails the replay check planner's plans pass (its base trajectory "
+           "further from the replay than the case's `solver.replay_tolerance`), the speed "
+           "target is also judged where that peer's plan passes it (grids doubled up to "
+           f"{REFINE_UP_TO} intervals).", ""]
     for label, entry in results["problems"].items():
         reference = entry.get("planner-refined", entry["planner"])
         if "error" in reference:
@@ -364,6 +476,24 @@ def _targets(results: dict) -> list[str]:
                 continue
             out.append(f"  - vs {e['tool']}: {speed}; optimum on the replay {ours:.5g} vs "
                        f"{theirs:.5g}: {verdict(ours <= theirs)}")
+            refined = entry.get(f"{key}-refined")
+            if refined is None:
+                continue
+            deviation = e["replay"]["replay_deviation"]
+            failing = (f"its plan fails the replay check (deviation {deviation:.3g} > "
+                       f"{entry.get('replay_tolerance', float('nan')):.3g})")
+            if "error" in refined:
+                out.append(f"    - {failing}; {refined['error']}: no correct plan of this "
+                           "peer to compare with")
+                continue
+            ratio = statistics.median(refined["repeat_s"]) / repeat
+            theirs = refined.get("replay", {}).get("objective_on_replay")
+            optimum = "" if theirs is None else (
+                f"; optimum on the replay {ours:.5g} vs {theirs:.5g}: "
+                f"{verdict(ours <= theirs)}")
+            out.append(f"    - {failing}; on the grid where it passes (N = "
+                       f"{refined['intervals']}): {ratio:.3g}x faster (target {factor}x): "
+                       f"{verdict(ratio >= factor)}{optimum}")
     firsts = ", ".join(
         f"{label} {e['repeat_s'][0]:.3f} s (median {statistics.median(e['repeat_s']):.3f} s)"
         for label, entry in results["problems"].items()

@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
-from planner.bench.peers import markdown
+import numpy as np
+
+from planner.bench.peers import HermiteMotion, knot_spline, markdown, spline_rates
 
 
 def _entry(tool, repeat, J, status="optimal", success=True, first=1.0):
@@ -41,3 +43,79 @@ def test_targets_are_judged_on_the_numbers():
 def test_an_unverified_first_solve_misses_the_first_solve_target():
     targets = markdown(_results("unverified"))
     assert "- P1: first solve 1.00 s, unverified: **missed**" in targets
+
+
+def _refined(tool, repeat, J, intervals):
+    entry = _entry(tool, repeat, J)
+    return {**entry, "tool": f"{tool} (N = {intervals})", "intervals": intervals,
+            "sweep": [{"intervals": intervals, "solve_s": repeat, "status": "converged",
+                       "iterations": 5, "replay_deviation": 5e-5, "objective_on_replay": J}]}
+
+
+def test_a_peer_plan_failing_the_replay_check_is_also_judged_where_it_passes():
+    results = _results()
+    p1 = results["problems"]["P1"]
+    p1["replay_tolerance"] = 1e-4
+    p1["crocoddyl-euler"]["replay"]["replay_deviation"] = 0.4
+    p1["crocoddyl-euler-refined"] = _refined("crocoddyl-euler", 1.0, 0.04, 800)
+    p2 = results["problems"]["P2"]
+    p2["replay_tolerance"] = 1e-4
+    p2["crocoddyl-euler"] = _entry("crocoddyl-euler", 0.05, 6e-4)
+    p2["crocoddyl-euler"]["replay"]["replay_deviation"] = 0.3
+    p2["crocoddyl-euler-refined"] = {"tool": "crocoddyl-euler (refined)", "sweep": [],
+                                     "error": "no grid up to 800 intervals passes the replay "
+                                              "check (deviation 0.29 at 800)"}
+    text = markdown(results)
+    targets = text[text.index("## Targets"):]
+    assert "- its plan fails the replay check (deviation 0.4 > 0.0001); on the grid where it " \
+           "passes (N = 800): 5x faster (target 2x): met; optimum on the replay 0.036 vs " \
+           "0.04: met" in targets
+    assert "vs crocoddyl-euler: 0.5x faster (target 2x): **missed**" in targets  # P2 grid
+    assert "(deviation 0.29 at 800): no correct plan of this peer to compare with" in targets
+    assert "| crocoddyl-euler (N = 800) | 1.00 | 1.000 |" in text  # its own table row
+    assert "crocoddyl-euler on finer grids (one solve each): N = 800: deviation 5e-05" in text
+
+
+def test_the_knot_spline_reproduces_a_cubic_on_an_uneven_grid():
+    t = np.array([0.0, 0.3, 0.5, 1.1, 1.6, 2.0])
+    c = np.array([[0.2, -1.0], [1.5, 0.3], [-0.7, 2.0], [0.4, -0.5]])  # q = sum c_i t^i
+
+    def q(t):
+        return sum(c[i] * np.asarray(t)[:, None] ** i for i in range(4))
+
+    def qd(t):
+        return sum(i * c[i] * np.asarray(t)[:, None] ** (i - 1) for i in range(1, 4))
+
+    rates = spline_rates(t, q(t), qd(t)[0], qd(t)[-1])
+    assert np.allclose(rates, qd(t), atol=1e-12)
+    fine = np.linspace(0.0, 2.0, 97)
+    assert np.allclose(knot_spline(t, q(t), qd(t)).__call__(fine)[0], q(fine), atol=1e-12)
+
+
+def test_the_knot_spline_is_twice_continuously_differentiable():
+    rng = np.random.default_rng(3)
+    t = np.cumsum(rng.uniform(0.1, 0.5, 9))
+    q = rng.normal(size=(9, 3))
+    motion = knot_spline(t, q, rng.normal(size=(9, 3)))
+    eps = 1e-9
+    for tk in t[1:-1]:
+        left, right = motion(np.array([tk - eps])), motion(np.array([tk + eps]))
+        assert np.allclose(left[0], right[0], atol=1e-6)
+        assert np.allclose(left[1], right[1], atol=1e-6)
+        assert np.allclose(left[2], right[2], atol=1e-5)
+    assert np.allclose(motion(t)[0], q, atol=1e-12)  # through the knots
+
+
+def test_euler_knots_replayed_at_their_acceleration_not_the_hermite_one():
+    """Symplectic Euler at constant acceleration a: v_k+1 = v_k + h a, q_k+1 = q_k + h v_k+1.
+    The Hermite interpolant of those rates accelerates at 4a and -2a at each interval's ends;
+    the knot spline at a (up to its end conditions)."""
+    h, a, N = 0.1, 2.0, 40
+    v = a * h * np.arange(N + 1)
+    q = np.concatenate([[0.0], np.cumsum(h * v[1:])])
+    t = h * np.arange(N + 1)
+    inner = t[N // 2] + np.array([1e-9, h - 1e-9])  # an interval in the middle
+    hermite = HermiteMotion(t, q[:, None], v[:, None])(inner)[2].ravel()
+    assert np.allclose(hermite, [4 * a, -2 * a], rtol=1e-4)
+    spline = knot_spline(t, q[:, None], v[:, None])(inner)[2].ravel()
+    assert np.allclose(spline, a, rtol=1e-3)
