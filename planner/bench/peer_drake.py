@@ -287,6 +287,7 @@ def solve(spec: dict, repeats: int = 5) -> dict:
         "p": rows(idx["p"], X),
         "pd": rows(idx["pd"], X),
         "tau": rows(idx["u"], U),
+        "motion": "cubic hermite",  # DirectCollocation's state trajectory between its knots
         "notes": " ".join(notes) + f" Drake result: {result.get_solution_result().name}.",
     }
 

@@ -11,8 +11,10 @@ run on one machine:
   path the problem computes once; Crocoddyl and Drake: straight-line active states with their
   constant rates, passive ones held, zero inputs), never the previous solution;
 - iterations, each tool's own objective, and **planner's objective evaluated on the replay**
-  of every solution (the peers' active trajectories prescribed through the cubic spline of
-  their knot positions, clamped to their own end rates; the passive rows integrated by
+  of every solution (each peer's active trajectory prescribed as the tool defines it between
+  its knots: Drake's DirectCollocation the cubic Hermite of its knot states; Crocoddyl, whose
+  shooting nodes define none, the cubic spline of its knot positions clamped to its end rates,
+  which for planner's plans is planner's own interpolant; the passive rows integrated by
   planner's independent integrator), with the replayed terminal base disturbance / residual
   energy and how far each tool's own passive trajectory is from that replay. Each peer's
   torques are also replayed open loop (``pin.aba``; Crocoddyl's zero-order hold, Drake's
@@ -22,11 +24,11 @@ run on one machine:
   doubled grids, up to ``REFINE_UP_TO`` intervals, until one passes: the time a correct plan
   costs with that tool.
 
-The spline, not a Hermite interpolant of the knot rates: a tool's knot rates need not be the
-derivative of any smooth motion through its knot positions. Crocoddyl's (symplectic) Euler
-step has q_{k+1} = q_k + h v_{k+1}, and the cubic Hermite through those knots and rates
-accelerates at 4 a_k and -2 a_k at an interval's ends instead of a_k: P2's Euler effort came
-out 5.7x too large on the replay (0.00354 instead of 0.00062), more so on finer grids.
+For Crocoddyl the spline, not a Hermite interpolant of its knot rates: those rates need not be
+the derivative of any smooth motion through its knot positions. The (symplectic) Euler step has
+q_{k+1} = q_k + h v_{k+1}, and the cubic Hermite through those knots and rates accelerates at
+4 a_k and -2 a_k at an interval's ends instead of a_k: P2's Euler effort came out 5.7x too
+large on the replay (0.00354 instead of 0.00062), more so on finer grids.
 
 Writes ``results/PEERS.md`` and ``results/peers.json``. The peers are an optional extra
 (``pip install -e '.[peers]'``), never a runtime dependency.
@@ -249,7 +251,8 @@ def replay_peer(problem, result: dict) -> dict:
 
     system = problem.system
     t = np.asarray(result["t"], dtype=float)
-    motion = knot_spline(t, result["q"], result["qd"])
+    motion = HermiteMotion(t, result["q"], result["qd"]) if result.get("motion") == \
+        "cubic hermite" else knot_spline(t, result["q"], result["qd"])
     replay = replay_motion(system, motion, float(t[-1]), problem.p_start, problem.pd_start)
     own_p = np.asarray(result["p"], dtype=float).reshape(len(t), -1)
     at_knots = np.array([np.interp(t, replay.t, replay.p[:, j]) for j in range(system.m)]).T
@@ -378,18 +381,20 @@ def markdown(results: dict) -> str:
         "like the per-point derivatives once per system; Crocoddyl and Drake: the active "
         "coordinates straight from start to goal with their constant rates, passive ones held, "
         "zero inputs). **J replayed** = planner's objective of the case evaluated on planner's "
-        "independent replay of each tool's solution (active trajectory prescribed through a "
-        "cubic spline through its knot positions, clamped to its end rates); **replay "
+        "independent replay of each tool's solution (its active trajectory prescribed as the "
+        "tool defines it between its knots: Drake's the cubic Hermite of its knot states; "
+        "Crocoddyl's, which its shooting nodes do not define, the cubic spline of its knot "
+        "positions clamped to its end rates, as planner's own); **replay "
         "deviation** = how far the tool's own"
         " base trajectory is from that replay; **open loop** = the tool's torques replayed "
         "through `pin.aba`, largest active deviation from its own trajectory. **repeat ratio** "
         "= repeat time over planner's (its verified row: where the case's grid is too coarse to"
         " verify, planner is also run on the grid `--refine` reaches). A Crocoddyl row marked "
         "(N = n) is that peer on the first doubled grid where its plan passes the replay check "
-        "(its base trajectory within the case's `solver.replay_tolerance` of the replay). The "
-        "replay follows a peer's knot positions, not a Hermite interpolant of its knot rates: "
-        "an Euler step's rates are not the derivative of any smooth motion through its knots, "
-        "and that interpolant accelerates at 4x and -2x the step's acceleration.",
+        "(its base trajectory within the case's `solver.replay_tolerance` of the replay). "
+        "Crocoddyl's replay follows its knot positions, not a Hermite interpolant of its knot "
+        "rates: an Euler step's rates are not the derivative of any smooth motion through its "
+        "knots, and that interpolant accelerates at 4x and -2x the step's acceleration.",
         ""]
     for label, entry in results["problems"].items():
         lines += [f"## {label}: `{entry['case']}`", "",

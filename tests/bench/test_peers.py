@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+from support import PROBLEMS
 
 from planner.bench.peers import HermiteMotion, knot_spline, markdown, spline_rates
 
@@ -119,3 +120,18 @@ def test_euler_knots_replayed_at_their_acceleration_not_the_hermite_one():
     assert np.allclose(hermite, [4 * a, -2 * a], rtol=1e-4)
     spline = knot_spline(t, q[:, None], v[:, None])(inner)[2].ravel()
     assert np.allclose(spline, a, rtol=1e-3)
+
+
+def test_the_knot_spline_of_a_planner_plan_is_its_own_active_motion():
+    """Hermite-Simpson with the active midpoint accelerations at the knot mean is a C2 cubic
+    spline: replaying the peers along the knot spline treats them as planner's plans."""
+    import planner
+
+    plan = planner.solve(planner.load_case(PROBLEMS / "benchmarks" / "p2_flexible_2r.yaml"),
+                         quiet=True)
+    t = np.linspace(0.0, plan.duration, plan.transcription.intervals + 1)
+    fine = np.linspace(0.0, plan.duration, 333)
+    q, qd, qdd = knot_spline(t, plan.knots("q"), plan.knots("qd"))(fine)
+    assert np.allclose(q, plan.sample("q", fine), atol=1e-12)
+    assert np.allclose(qd, plan.sample("qd", fine), atol=1e-11)
+    assert np.allclose(qdd, plan.sample("qdd", fine), atol=1e-9)
