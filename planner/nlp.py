@@ -41,6 +41,8 @@ WARM_START = {"ipopt.warm_start_init_point": "yes", "ipopt.warm_start_bound_push
               "ipopt.warm_start_mult_bound_push": 1e-6}
 COMPILE_ABOVE = 40_000  # per-point derivative instructions above which "auto" compiles
 THREADS = max(1, min(2, os.cpu_count() or 1))
+THREADED_WORK = 100_000  # instructions per mapped call above which it runs on THREADS
+COMPILED_SPEEDUP = 10.0
 
 
 def conserved_components(problem: PlanningProblem) -> list[tuple[int, int]]:
@@ -49,9 +51,16 @@ def conserved_components(problem: PlanningProblem) -> list[tuple[int, int]]:
     return [] if problem.p_goal is not None else problem.system.conserved_momentum()
 
 
-def _mapped(function: ca.Function, K: int) -> ca.Function:
-    """``function`` over K points, on the machine's cores."""
-    return function.map(K, "thread", THREADS) if THREADS > 1 else function.map(K)
+def _mapped(function: ca.Function, K: int, work: float | None = None) -> ca.Function:
+    """``function`` over K points, on the machine's cores when the work pays for starting the
+    threads (each call starts them: P2's per-point functions, 11-76 k instructions over the
+    points, took 5 ms more per solve on two threads than on one). ``work``: the function's
+    instructions when it cannot say (compiled), in interpreted-instruction equivalents."""
+    if work is None:
+        work = function.n_instructions()
+    if THREADS > 1 and work * K >= THREADED_WORK:
+        return function.map(K, "thread", THREADS)
+    return function.map(K)
 
 
 @dataclass(frozen=True)
@@ -297,6 +306,10 @@ class CollocationNLP:
             derivatives += [pf.momentum_jacobian(self.conserved),
                             pf.momentum_hessian(self.conserved)]
         jac_pt, hess_pt, *momentum = self._maybe_compiled(*derivatives)
+        # compiled code runs some 10x faster than CasADi's interpreter (P1: hess_lag 3.6 ->
+        # 0.7 ms): that much less work to share between threads
+        work = [f.n_instructions() / (COMPILED_SPEEDUP if self.compiled else 1.0)
+                for f in derivatives]
         rows_pt = self.rows_per_point
         # per-point z-jacobian of the point rows: the constraint function's outputs stacked
         J_sp = jac_pt.sparsity_out(0)
@@ -312,7 +325,7 @@ class CollocationNLP:
         jac_T_fn = ca.Function("jac_T", [end.u], [ca.jacobian(end.constraints, end.u)])
         jac_T = ca.mtimes(jac_T_fn(u), Ud) if n_T else ca.MX(0, nw)
         Zm = ca.reshape(self._points, z_size, K)
-        J_vals = _nonzeros(_mapped(jac_pt, K)(Zm))
+        J_vals = _nonzeros(_mapped(jac_pt, K, work[0])(Zm))
         J_points = ca.sparsity_cast(ca.mtimes(S_J, J_vals), J_global)
         n_pt_rows = rows_pt * K
         jac = ca.vertcat(D, ca.MX(self.n_momentum + n_pt_rows, nw), jac_T) + J_points + lifted
@@ -323,7 +336,8 @@ class CollocationNLP:
         first = self.first_point_row
         lam_pts = ca.reshape(lam_g[first:first + n_pt_rows], rows_pt, K)
         lam_T = lam_g[first + n_pt_rows:]
-        H_vals = _nonzeros(_mapped(hess_pt, K)(Zm, lam_pts[:pf.constraint_rows(lift_wrench), :]))
+        lam_dynamics = lam_pts[:pf.constraint_rows(lift_wrench), :]
+        H_vals = _nonzeros(_mapped(hess_pt, K, work[1])(Zm, lam_dynamics))
         H_points = ca.sparsity_cast(ca.mtimes(S_H, H_vals), H_global)
         sigma, mu = ca.SX.sym("sigma"), ca.SX.sym("mu", n_T)
         f_end = sum(end.terms.values()) if end.terms else ca.SX(0)
@@ -338,12 +352,12 @@ class CollocationNLP:
             Z_knots = Zm[:, 1:N + 1]
             S_Jh, Jh_global = _jacobian_scatter(A_knots, z_size, jac_h.sparsity_out(0),
                                                 self.n_defects + np.arange(N) * n_c, N, ng)
-            jac += ca.sparsity_cast(ca.mtimes(S_Jh, _nonzeros(_mapped(jac_h, N)(Z_knots))),
-                                    Jh_global)
+            J_h = _nonzeros(_mapped(jac_h, N, work[2])(Z_knots))
+            jac += ca.sparsity_cast(ca.mtimes(S_Jh, J_h), Jh_global)
             lam_h = ca.reshape(lam_g[self.n_defects:first], n_c, N)
             S_Hh, Hh_global = _hessian_scatter(A_knots, z_size, hess_h.sparsity_out(0), N)
-            hess += ca.sparsity_cast(
-                ca.mtimes(S_Hh, _nonzeros(_mapped(hess_h, N)(Z_knots, lam_h))), Hh_global)
+            H_h = _nonzeros(_mapped(hess_h, N, work[3])(Z_knots, lam_h))
+            hess += ca.sparsity_cast(ca.mtimes(S_Hh, H_h), Hh_global)
         jac_g = ca.Function("jac_g", [w, self.scale], [self.g, jac])
         hess_lag = ca.Function("hess_lag", [w, self.scale, lam_f, lam_g], [hess])
         return {"jac_g": jac_g, "hess_lag": hess_lag}

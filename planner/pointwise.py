@@ -91,6 +91,18 @@ class PointFunctions:
         return self._functions[key]
 
     @cached_property
+    def passive_acceleration(self) -> ca.Function:
+        """z -> p'' from the passive rows of (1) for z's positions, rates and active
+        accelerations (z's own p'' unused): H_p p'' = F_p - (H_pq q'' + c_p), the bracket
+        being the RNEA at p'' = 0."""
+        eq = self.system.equations
+        coupled, _ = eq.inverse_dynamics(self.p, self.q, self.pd, self.qd,
+                                         ca.SX.zeros(self.system.m), self.qdd)
+        H_p = eq.mass_matrix(self.p, self.q)[0]
+        pdd = ca.solve(H_p, eq.passive_force(self.p, self.pd) - coupled)
+        return ca.Function("passive_acceleration", [self.z], [pdd], ["z"], ["pdd"])
+
+    @cached_property
     def residual_energy(self) -> ca.Function:
         """(p, q, pd, p_eq) -> 1/2 p'^T H_p p' + V(p) - V(p_eq), the arm locked at q."""
         eq = self.system.equations

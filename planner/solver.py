@@ -141,7 +141,6 @@ def fill_passive(problem: PlanningProblem, transcription: Transcription, path: J
     torques and base wrenches at the collocation points."""
     system = problem.system
     m = system.m
-    dyn = NumericDynamics(system)
     times = transcription.point_times(T)
     q, qd, qdd = path(times)
     if m:
@@ -149,8 +148,8 @@ def fill_passive(problem: PlanningProblem, transcription: Transcription, path: J
         if not np.all(np.isfinite(y)):
             y = np.tile(np.concatenate([problem.p_start, problem.pd_start]), (len(times), 1))
         p, pd = y[:, :m], y[:, m:]
-        pdd = np.array([dyn.passive_acceleration(p[i], pd[i], q[i], qd[i], qdd[i])
-                        for i in range(len(times))])
+        points = _points(p, q, pd, qd, np.zeros_like(p), qdd)
+        pdd = np.array(system.point_functions.passive_acceleration.map(len(times))(points)).T
     else:
         p = pd = pdd = np.zeros((len(times), 0))
     return _trajectory(problem, transcription, times, p, q, pd, qd, pdd, qdd)
@@ -158,14 +157,19 @@ def fill_passive(problem: PlanningProblem, transcription: Transcription, path: J
 
 def _trajectory(problem, transcription, times, p, q, pd, qd, pdd, qdd):
     """Point values (knots, then midpoints) as a Trajectory plus torques and base wrenches."""
-    dyn = NumericDynamics(problem.system)
     N1 = transcription.intervals + 1
     pos, vel, accel = np.hstack([p, q]), np.hstack([pd, qd]), np.hstack([pdd, qdd])
-    tau, wrench = zip(*(dyn.torques_and_wrench(p[i], q[i], pd[i], qd[i], pdd[i], qdd[i])
-                        for i in range(len(times))), strict=True)
+    constraint = problem.system.point_functions.constraint(True).map(len(times))
+    _, tau, wrench = constraint(_points(p, q, pd, qd, pdd, qdd))
     traj = Trajectory(t=times[:N1], pos=pos[:N1], vel=vel[:N1], acc=accel[:N1],
                       mid_acc=accel[N1:] if transcription.has_midpoints else None)
-    return traj, np.array(tau), np.array(wrench)
+    return traj, np.array(tau).T, np.array(wrench).T
+
+
+def _points(p, q, pd, qd, pdd, qdd) -> np.ndarray:
+    """Point values (rows = points) as the columns z = [p; q; pd; qd; pdd; qdd] of the
+    per-point functions."""
+    return np.hstack([p, q, pd, qd, pdd, qdd]).T
 
 
 # -- the plan ----------------------------------------------------------------------------------

@@ -317,3 +317,31 @@ def test_a_moving_base_keeps_its_start_momentum():
     assert np.abs(start).min() > 1e-2
     knots = _knot_momenta(plan)
     np.testing.assert_allclose(knots, np.tile(start, (len(knots), 1)), atol=1e-9)
+
+
+@pytest.mark.parametrize("path", ["flexible_arm/flexible_arm_2link.yaml",
+                                  "free_floating/spatial_7dof.yaml"])
+def test_warm_start_points_are_those_of_numeric_pinocchio(path, rng):
+    """The warm start's passive accelerations, torques and base wrenches (CasADi per-point
+    functions mapped over the points) against numeric Pinocchio (rnea, crba) point by point."""
+    from planner.solver import _points, _trajectory
+
+    case = load_case(PROBLEMS / path)
+    problem = build_problem(case, build_system(case))
+    system = problem.system
+    m, n = system.m, system.n
+    transcription = make_transcription("hermite-simpson", 3)
+    K = transcription.points
+    p, pd, pdd = (0.2 * rng.standard_normal((K, m)) for _ in range(3))
+    q, qd, qdd = (rng.standard_normal((K, n)) for _ in range(3))
+    got_pdd = np.array(system.point_functions.passive_acceleration.map(K)(
+        _points(p, q, pd, qd, np.zeros_like(p), qdd))).T
+    _, tau, wrench = _trajectory(problem, transcription, transcription.point_times(1.0),
+                                 p, q, pd, qd, pdd, qdd)
+    dyn = NumericDynamics(system)
+    for i in range(K):
+        assert np.allclose(got_pdd[i], dyn.passive_acceleration(p[i], pd[i], q[i], qd[i],
+                                                                qdd[i]), rtol=1e-9, atol=1e-9)
+        tau_i, wrench_i = dyn.torques_and_wrench(p[i], q[i], pd[i], qd[i], pdd[i], qdd[i])
+        assert np.allclose(tau[i], tau_i, rtol=1e-9, atol=1e-9)
+        assert np.allclose(wrench[i], wrench_i, rtol=1e-9, atol=1e-9)
