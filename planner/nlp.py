@@ -42,7 +42,8 @@ WARM_START = {"ipopt.warm_start_init_point": "yes", "ipopt.warm_start_bound_push
 COMPILE_ABOVE = 40_000  # per-point derivative instructions above which "auto" compiles
 THREADS = max(1, min(2, os.cpu_count() or 1))
 THREADED_WORK = 100_000  # instructions per mapped call above which it runs on THREADS
-COMPILED_SPEEDUP = 10.0
+COMPILED_SPEEDUP = 5.0  # compiled per-point derivatives over interpreted ones, at the least:
+# 4.5x (P1 point_jacobian, 1.6 k instructions) to 15x (P3 point_hessian, 56 k), 101 points
 
 
 def conserved_components(problem: PlanningProblem) -> list[tuple[int, int]]:
@@ -306,8 +307,8 @@ class CollocationNLP:
             derivatives += [pf.momentum_jacobian(self.conserved),
                             pf.momentum_hessian(self.conserved)]
         jac_pt, hess_pt, *momentum = self._maybe_compiled(*derivatives)
-        # compiled code runs some 10x faster than CasADi's interpreter (P1: hess_lag 3.6 ->
-        # 0.7 ms): that much less work to share between threads
+        # compiled code runs 5-15x faster than CasADi's interpreter: that much less work to
+        # share between threads
         work = [f.n_instructions() / (COMPILED_SPEEDUP if self.compiled else 1.0)
                 for f in derivatives]
         rows_pt = self.rows_per_point

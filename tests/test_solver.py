@@ -345,3 +345,16 @@ def test_warm_start_points_are_those_of_numeric_pinocchio(path, rng):
         tau_i, wrench_i = dyn.torques_and_wrench(p[i], q[i], pd[i], qd[i], pdd[i], qdd[i])
         assert np.allclose(tau[i], tau_i, rtol=1e-9, atol=1e-9)
         assert np.allclose(wrench[i], wrench_i, rtol=1e-9, atol=1e-9)
+
+
+def test_mapped_functions_use_threads_only_for_enough_work(monkeypatch):
+    import casadi as ca
+
+    import planner.nlp as nlp_module
+
+    monkeypatch.setattr(nlp_module, "THREADS", 2)
+    x = ca.SX.sym("x")
+    small = ca.Function("small", [x], [ca.sin(x) * x])  # a few instructions
+    assert nlp_module._mapped(small, 100).class_name() == "Map"
+    assert nlp_module._mapped(small, 100, work=5_000).class_name() == "ThreadMap"  # 500 k
+    assert nlp_module._mapped(small, 10, work=5_000).class_name() == "Map"  # 50 k

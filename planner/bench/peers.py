@@ -14,11 +14,11 @@ run on one machine:
   of every solution (each peer's active trajectory prescribed as the tool defines it between
   its knots: Drake's DirectCollocation the cubic Hermite of its knot states; Crocoddyl, whose
   shooting nodes define none, the cubic spline of its knot positions clamped to its end rates,
-  which for planner's plans is planner's own interpolant; the passive rows integrated by
-  planner's independent integrator), with the replayed terminal base disturbance / residual
-  energy and how far each tool's own passive trajectory is from that replay. Each peer's
-  torques are also replayed open loop (``pin.aba``; Crocoddyl's zero-order hold, Drake's
-  first-order hold).
+  which for planner's Hermite-Simpson plans is planner's own interpolant; the passive rows
+  integrated by planner's independent integrator), with the replayed terminal base
+  disturbance / residual energy and how far each tool's own passive trajectory is from that
+  replay. Each peer's torques are also replayed open loop (``pin.aba``; Crocoddyl's
+  zero-order hold, Drake's first-order hold).
 - a Crocoddyl plan that fails the replay check planner's plans pass (its own base trajectory
   further than the case's ``solver.replay_tolerance`` from the replay) is solved again on
   doubled grids, up to ``REFINE_UP_TO`` intervals, until one passes: the time a correct plan
@@ -28,7 +28,10 @@ For Crocoddyl the spline, not a Hermite interpolant of its knot rates: those rat
 the derivative of any smooth motion through its knot positions. The (symplectic) Euler step has
 q_{k+1} = q_k + h v_{k+1}, and the cubic Hermite through those knots and rates accelerates at
 4 a_k and -2 a_k at an interval's ends instead of a_k: P2's Euler effort came out 5.7x too
-large on the replay (0.00354 instead of 0.00062), more so on finer grids.
+large on the replay (0.00354 instead of 0.00062), more so on finer grids. The spline has a
+smaller bias of its own on Euler's knots: they imply a start rate of a h / 2 where the plan
+starts at rest, so near the ends the clamped spline overshoots (a constant a: 2.7a at one end,
+-0.7a at the other; effort +3.5% on 50 intervals, decaying like 1/N).
 
 Writes ``results/PEERS.md`` and ``results/peers.json``. The peers are an optional extra
 (``pip install -e '.[peers]'``), never a runtime dependency.
@@ -148,6 +151,7 @@ def spline_rates(t, q, rate_start, rate_end) -> np.ndarray:
 def knot_spline(t, q, qd) -> HermiteMotion:
     """A tool's active motion for the replay: the cubic spline through its knot positions,
     clamped to its own start and end rates."""
+    q = np.asarray(q, dtype=float).reshape(len(t), -1)
     qd = np.asarray(qd, dtype=float).reshape(len(t), -1)
     return HermiteMotion(t, q, spline_rates(t, q, qd[0], qd[-1]))
 
@@ -222,9 +226,13 @@ def refined_peer_entry(name: str, spec: dict, problem, tolerance: float, folder:
     while intervals < REFINE_UP_TO:
         intervals = min(2 * intervals, REFINE_UP_TO)
         print(f"  {name} on {intervals} intervals ...", flush=True)
-        result = importlib.import_module(module).solve({**spec, "intervals": intervals}, 1,
-                                                       *extra)
-        replay = replay_peer(problem, result)
+        try:
+            result = importlib.import_module(module).solve({**spec, "intervals": intervals}, 1,
+                                                           *extra)
+            replay = replay_peer(problem, result)
+        except Exception as error:  # a peer's failure is a result, not the end of the run
+            return {"tool": f"{name} (refined)", "sweep": sweep,
+                    "error": f"the solve on {intervals} intervals failed ({error})"}
         sweep.append({"intervals": intervals, "solve_s": result["solve_s"][0],
                       "status": result["status"], "iterations": result["iterations"],
                       "replay_deviation": replay["replay_deviation"],
@@ -236,8 +244,14 @@ def refined_peer_entry(name: str, spec: dict, problem, tolerance: float, folder:
             entry = peer_entry(name, refined, path, repeats)
             if "result" in entry:
                 entry["replay"] = replay_peer(problem, entry.pop("result"))
+            else:
+                entry["error"] = (f"its plan passes on {intervals} intervals, but timing it "
+                                  f"there failed ({entry['error']})")
             entry["tool"] = f"{entry['tool']} (N = {intervals})"
             return {**entry, "intervals": intervals, "sweep": sweep}
+    if not sweep:
+        return {"tool": f"{name} (refined)", "sweep": sweep,
+                "error": f"its grid has {REFINE_UP_TO} or more intervals already"}
     last = sweep[-1]
     return {"tool": f"{name} (refined)", "sweep": sweep,
             "error": f"no grid up to {REFINE_UP_TO} intervals passes the replay check "
@@ -245,7 +259,8 @@ def refined_peer_entry(name: str, spec: dict, problem, tolerance: float, folder:
 
 
 def replay_peer(problem, result: dict) -> dict:
-    """A peer's solution through planner's replay: kinematic (Hermite) and torque-driven."""
+    """A peer's solution through planner's replay: kinematic (its knot spline, or Drake's
+    cubic Hermite) and torque-driven."""
     from planner.compare import objective_on_replay
     from planner.simulate import replay_motion, torque_replay
 
@@ -320,7 +335,7 @@ def run(out_dir: str | Path = "results", repeats: int = 5, root: Path | None = N
                         e["replay"] = replay_peer(problem, e.pop("result"))
                     entry[peer] = e
                     deviation = e.get("replay", {}).get("replay_deviation", 0.0)
-                    if peer.startswith("crocoddyl") and deviation > tolerance:
+                    if peer.startswith("crocoddyl") and not deviation <= tolerance:  # or NaN
                         entry[f"{peer}-refined"] = refined_peer_entry(
                             peer, spec, problem, tolerance, Path(tmp), repeats)
             results["problems"][label] = {"case": rel, "replay_tolerance":
@@ -437,6 +452,26 @@ def markdown(results: dict) -> str:
     return "\n".join(lines + _targets(results))
 
 
+def _refined_target(e: dict, refined: dict, tolerance, repeat: float, ours, factor) -> str:
+    """The speed target against a peer on the grid where its plan first passes the check."""
+    def verdict(ok: bool) -> str:
+        return "met" if ok else "**missed**"
+
+    deviation = e.get("replay", {}).get("replay_deviation", float("nan"))
+    failing = (f"its plan fails the replay check (deviation {deviation:.3g} > "
+               f"{float('nan') if tolerance is None else tolerance:.3g})")
+    if "error" in refined:
+        found = "intervals" in refined  # a grid passed, its timed solves did not run
+        return f"    - {failing}; {refined['error']}" + (
+            "" if found else ": no correct plan of this peer to compare with")
+    ratio = statistics.median(refined["repeat_s"]) / repeat
+    theirs = refined.get("replay", {}).get("objective_on_replay")
+    optimum = "" if ours is None or theirs is None else (
+        f"; optimum on the replay {ours:.5g} vs {theirs:.5g}: {verdict(ours <= theirs)}")
+    return (f"    - {failing}; on the grid where it passes (N = {refined['intervals']}): "
+            f"{ratio:.3g}x faster (target {factor}x): {verdict(ratio >= factor)}{optimum}")
+
+
 def _with_refined(peers) -> list[str]:
     return [key for peer in peers for key in (peer, f"{peer}-refined")]
 
@@ -478,27 +513,13 @@ def _targets(results: dict) -> list[str]:
             theirs = e.get("replay", {}).get("objective_on_replay")
             if ours is None or theirs is None:
                 out.append(f"  - vs {e['tool']}: {speed}; no replayed objective to compare")
-                continue
-            out.append(f"  - vs {e['tool']}: {speed}; optimum on the replay {ours:.5g} vs "
-                       f"{theirs:.5g}: {verdict(ours <= theirs)}")
+            else:
+                out.append(f"  - vs {e['tool']}: {speed}; optimum on the replay {ours:.5g} vs "
+                           f"{theirs:.5g}: {verdict(ours <= theirs)}")
             refined = entry.get(f"{key}-refined")
-            if refined is None:
-                continue
-            deviation = e["replay"]["replay_deviation"]
-            failing = (f"its plan fails the replay check (deviation {deviation:.3g} > "
-                       f"{entry.get('replay_tolerance', float('nan')):.3g})")
-            if "error" in refined:
-                out.append(f"    - {failing}; {refined['error']}: no correct plan of this "
-                           "peer to compare with")
-                continue
-            ratio = statistics.median(refined["repeat_s"]) / repeat
-            theirs = refined.get("replay", {}).get("objective_on_replay")
-            optimum = "" if theirs is None else (
-                f"; optimum on the replay {ours:.5g} vs {theirs:.5g}: "
-                f"{verdict(ours <= theirs)}")
-            out.append(f"    - {failing}; on the grid where it passes (N = "
-                       f"{refined['intervals']}): {ratio:.3g}x faster (target {factor}x): "
-                       f"{verdict(ratio >= factor)}{optimum}")
+            if refined is not None:
+                out.append(_refined_target(e, refined, entry.get("replay_tolerance"), repeat,
+                                           ours, factor))
     firsts = ", ".join(
         f"{label} {e['repeat_s'][0]:.3f} s (median {statistics.median(e['repeat_s']):.3f} s)"
         for label, entry in results["problems"].items()

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 from support import PROBLEMS
 
 from planner.bench.peers import HermiteMotion, knot_spline, markdown, spline_rates
@@ -75,6 +76,12 @@ def test_a_peer_plan_failing_the_replay_check_is_also_judged_where_it_passes():
     assert "(deviation 0.29 at 800): no correct plan of this peer to compare with" in targets
     assert "| crocoddyl-euler (N = 800) | 1.00 | 1.000 |" in text  # its own table row
     assert "crocoddyl-euler on finer grids (one solve each): N = 800: deviation 5e-05" in text
+    p1["crocoddyl-euler-refined"] = {"tool": "crocoddyl-euler (N = 800)", "intervals": 800,
+                                     "error": "its plan passes on 800 intervals, but timing it "
+                                              "there failed (first solve failed: ?)"}
+    targets = markdown(results)
+    assert "(deviation 0.4 > 0.0001); its plan passes on 800 intervals, but timing it there " \
+           "failed (first solve failed: ?)\n" in targets  # no "no correct plan" there
 
 
 def test_the_knot_spline_reproduces_a_cubic_on_an_uneven_grid():
@@ -135,3 +142,60 @@ def test_the_knot_spline_of_a_planner_plan_is_its_own_active_motion():
     assert np.allclose(q, plan.sample("q", fine), atol=1e-12)
     assert np.allclose(qd, plan.sample("qd", fine), atol=1e-11)
     assert np.allclose(qdd, plan.sample("qdd", fine), atol=1e-9)
+
+
+def _fake_peer(monkeypatch, fail_at=None):
+    """A peer whose replay deviation is 0.011 / N on N intervals (no solver, no subprocess)."""
+    import sys
+    import types
+
+    import planner.bench.peers as peers
+
+    module = types.ModuleType("fake_peer")
+
+    def solve(spec, repeats=1, *extra):
+        if spec["intervals"] == fail_at:
+            raise RuntimeError("diverged")
+        return {"peer": "fake", "success": True, "status": "converged", "iterations": 3,
+                "solve_s": [1e-4 * spec["intervals"]] * repeats, "objective": 1.0,
+                "intervals": spec["intervals"]}
+
+    module.solve = solve
+    monkeypatch.setitem(sys.modules, "fake_peer", module)
+    monkeypatch.setitem(peers.PEERS, "fake", ("fake_peer", []))
+    monkeypatch.setattr(peers, "replay_peer", lambda problem, result: {
+        "replay_deviation": 0.011 / result["intervals"], "objective_on_replay": 1.0})
+
+    def entry(name, spec, path, repeats):
+        result = solve(spec, repeats)
+        return {"tool": name, "first_s": 0.1, "first_status": "converged",
+                "repeat_s": result["solve_s"], "iterations": 3, "status": "converged",
+                "success": True, "objective": 1.0, "result": result}
+
+    monkeypatch.setattr(peers, "peer_entry", entry)
+    return peers
+
+
+def test_a_failing_peer_is_solved_again_on_doubled_grids(monkeypatch, tmp_path):
+    peers = _fake_peer(monkeypatch)
+    spec = {"name": "p", "intervals": 50}
+    found = peers.refined_peer_entry("fake", spec, None, 6e-5, tmp_path, 3)
+    assert [r["intervals"] for r in found["sweep"]] == [100, 200]  # 1.1e-4, then 5.5e-5 passes
+    assert found["intervals"] == 200 and found["tool"] == "fake (N = 200)"
+    assert found["repeat_s"] == [0.02] * 3
+    assert found["replay"]["replay_deviation"] == pytest.approx(5.5e-5)
+    none = peers.refined_peer_entry("fake", spec, None, 1e-9, tmp_path, 3)
+    assert [r["intervals"] for r in none["sweep"]] == [100, 200, 400, 800]
+    assert none["error"] == "no grid up to 800 intervals passes the replay check " \
+                            "(deviation 1.4e-05 at 800)"
+    fine = peers.refined_peer_entry("fake", {"name": "p", "intervals": 800}, None, 1e-9,
+                                    tmp_path, 3)
+    assert fine["sweep"] == [] and "800 or more intervals already" in fine["error"]
+
+
+def test_a_peer_failing_on_a_finer_grid_is_reported_not_raised(monkeypatch, tmp_path):
+    peers = _fake_peer(monkeypatch, fail_at=400)
+    failed = peers.refined_peer_entry("fake", {"name": "p", "intervals": 50}, None, 1e-9,
+                                      tmp_path, 3)
+    assert [r["intervals"] for r in failed["sweep"]] == [100, 200]
+    assert failed["error"] == "the solve on 400 intervals failed (diverged)"
