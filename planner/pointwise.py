@@ -85,6 +85,10 @@ class PointFunctions:
         h = self.system.equations.momentum(self.p, self.q, self.pd, self.qd)[0]
         return h[list(components)]
 
+    def mapped(self, function: ca.Function, K: int) -> ca.Function:
+        """One of these functions over K points (serial), built once per K."""
+        return self._cached(("map", id(function), K), lambda: function.map(K))
+
     def _cached(self, key, build):
         if key not in self._functions:
             self._functions[key] = build()

@@ -149,7 +149,8 @@ def fill_passive(problem: PlanningProblem, transcription: Transcription, path: J
             y = np.tile(np.concatenate([problem.p_start, problem.pd_start]), (len(times), 1))
         p, pd = y[:, :m], y[:, m:]
         points = _points(p, q, pd, qd, np.zeros_like(p), qdd)
-        pdd = np.array(system.point_functions.passive_acceleration.map(len(times))(points)).T
+        pf = system.point_functions
+        pdd = np.array(pf.mapped(pf.passive_acceleration, len(times))(points)).T
     else:
         p = pd = pdd = np.zeros((len(times), 0))
     return _trajectory(problem, transcription, times, p, q, pd, qd, pdd, qdd)
@@ -159,7 +160,8 @@ def _trajectory(problem, transcription, times, p, q, pd, qd, pdd, qdd):
     """Point values (knots, then midpoints) as a Trajectory plus torques and base wrenches."""
     N1 = transcription.intervals + 1
     pos, vel, accel = np.hstack([p, q]), np.hstack([pd, qd]), np.hstack([pdd, qdd])
-    constraint = problem.system.point_functions.constraint(True).map(len(times))
+    pf = problem.system.point_functions
+    constraint = pf.mapped(pf.constraint(True), len(times))
     _, tau, wrench = constraint(_points(p, q, pd, qd, pdd, qdd))
     traj = Trajectory(t=times[:N1], pos=pos[:N1], vel=vel[:N1], acc=accel[:N1],
                       mid_acc=accel[N1:] if transcription.has_midpoints else None)

@@ -223,6 +223,7 @@ def refined_peer_entry(name: str, spec: dict, problem, tolerance: float, folder:
 
     module, extra = PEERS[name]
     sweep, intervals = [], int(spec["intervals"])
+    label = f"{name} (refined)"
     while intervals < REFINE_UP_TO:
         intervals = min(2 * intervals, REFINE_UP_TO)
         print(f"  {name} on {intervals} intervals ...", flush=True)
@@ -231,7 +232,7 @@ def refined_peer_entry(name: str, spec: dict, problem, tolerance: float, folder:
                                                            *extra)
             replay = replay_peer(problem, result)
         except Exception as error:  # a peer's failure is a result, not the end of the run
-            return {"tool": f"{name} (refined)", "sweep": sweep,
+            return {"tool": label, "sweep": sweep,
                     "error": f"the solve on {intervals} intervals failed ({error})"}
         sweep.append({"intervals": intervals, "solve_s": result["solve_s"][0],
                       "status": result["status"], "iterations": result["iterations"],
@@ -250,10 +251,10 @@ def refined_peer_entry(name: str, spec: dict, problem, tolerance: float, folder:
             entry["tool"] = f"{entry['tool']} (N = {intervals})"
             return {**entry, "intervals": intervals, "sweep": sweep}
     if not sweep:
-        return {"tool": f"{name} (refined)", "sweep": sweep,
+        return {"tool": label, "sweep": sweep,
                 "error": f"its grid has {REFINE_UP_TO} or more intervals already"}
     last = sweep[-1]
-    return {"tool": f"{name} (refined)", "sweep": sweep,
+    return {"tool": label, "sweep": sweep,
             "error": f"no grid up to {REFINE_UP_TO} intervals passes the replay check "
                      f"(deviation {last['replay_deviation']:.2g} at {last['intervals']})"}
 
@@ -454,9 +455,6 @@ def markdown(results: dict) -> str:
 
 def _refined_target(e: dict, refined: dict, tolerance, repeat: float, ours, factor) -> str:
     """The speed target against a peer on the grid where its plan first passes the check."""
-    def verdict(ok: bool) -> str:
-        return "met" if ok else "**missed**"
-
     deviation = e.get("replay", {}).get("replay_deviation", float("nan"))
     failing = (f"its plan fails the replay check (deviation {deviation:.3g} > "
                f"{float('nan') if tolerance is None else tolerance:.3g})")
@@ -467,20 +465,21 @@ def _refined_target(e: dict, refined: dict, tolerance, repeat: float, ours, fact
     ratio = statistics.median(refined["repeat_s"]) / repeat
     theirs = refined.get("replay", {}).get("objective_on_replay")
     optimum = "" if ours is None or theirs is None else (
-        f"; optimum on the replay {ours:.5g} vs {theirs:.5g}: {verdict(ours <= theirs)}")
+        f"; optimum on the replay {ours:.5g} vs {theirs:.5g}: {_verdict(ours <= theirs)}")
     return (f"    - {failing}; on the grid where it passes (N = {refined['intervals']}): "
-            f"{ratio:.3g}x faster (target {factor}x): {verdict(ratio >= factor)}{optimum}")
+            f"{ratio:.3g}x faster (target {factor}x): {_verdict(ratio >= factor)}{optimum}")
 
 
 def _with_refined(peers) -> list[str]:
     return [key for peer in peers for key in (peer, f"{peer}-refined")]
 
 
+def _verdict(ok: bool) -> str:
+    return "met" if ok else "**missed**"
+
+
 def _targets(results: dict) -> list[str]:
     """The issue's targets, each checked on this run's numbers."""
-    def verdict(ok: bool) -> str:
-        return "met" if ok else "**missed**"
-
     out = ["## Targets", "",
            "Repeat solve at least 2x faster than Crocoddyl and 20x faster than Drake + IPOPT "
            "where Drake converges; first solve under 1.5 s; planner's optimum at least as good "
@@ -498,15 +497,15 @@ def _targets(results: dict) -> list[str]:
         ours = reference.get("replay", {}).get("objective_on_replay")
         first, first_status = entry["planner"]["first_s"], entry["planner"]["first_status"]
         out.append(f"- {label}: first solve {first:.2f} s, {first_status}: "
-                   f"{verdict(first < 1.5 and first_status in ('optimal', 'acceptable'))}"
+                   f"{_verdict(first < 1.5 and first_status in ('optimal', 'acceptable'))}"
                    if label != "P3" else
-                   f"- {label}: repeat {repeat:.3f} s (< 1 s): {verdict(repeat < 1.0)}")
+                   f"- {label}: repeat {repeat:.3f} s (< 1 s): {_verdict(repeat < 1.0)}")
         for key, factor in (("crocoddyl-rk4", 2), ("crocoddyl-euler", 2), ("drake", 20)):
             e = entry.get(key)
             if e is None or "error" in e:
                 continue
             ratio = statistics.median(e["repeat_s"]) / repeat
-            speed = (f"{ratio:.3g}x faster (target {factor}x): {verdict(ratio >= factor)}"
+            speed = (f"{ratio:.3g}x faster (target {factor}x): {_verdict(ratio >= factor)}"
                      if key != "drake" or e.get("success") else
                      f"{ratio:.3g}x faster; the target does not apply (Drake did not converge: "
                      f"{e['status']})")
@@ -515,7 +514,7 @@ def _targets(results: dict) -> list[str]:
                 out.append(f"  - vs {e['tool']}: {speed}; no replayed objective to compare")
             else:
                 out.append(f"  - vs {e['tool']}: {speed}; optimum on the replay {ours:.5g} vs "
-                           f"{theirs:.5g}: {verdict(ours <= theirs)}")
+                           f"{theirs:.5g}: {_verdict(ours <= theirs)}")
             refined = entry.get(f"{key}-refined")
             if refined is not None:
                 out.append(_refined_target(e, refined, entry.get("replay_tolerance"), repeat,
