@@ -4,35 +4,58 @@ After K. Yoshida, *A General Formulation for Under-Actuated Manipulators*: every
 partitioned equation of motion (1) over active coordinates q and passive coordinates p.
 
     import planner
-    plan = planner.solve(planner.load_case("problems/flexible_base/flexible_2r.yaml"))
+    plan = planner.solve("problems/flexible_base/flexible_2r.yaml")
     plan.status, plan.metrics["residual_vibration_energy"], plan.sample("q", grid)
+
+    problem = planner.build("problems/flexible_base/flexible_2r.yaml")   # once
+    plan = problem.solve(goal=[1.2, -0.8], duration=2.5)                  # many times
+
+The public names below are loaded on first use (the command line starts without CasADi).
 """
 
-from importlib.metadata import PackageNotFoundError, version
+from __future__ import annotations
 
-try:
-    __version__ = version("planner")
-except PackageNotFoundError:  # pragma: no cover - running from a source tree
-    __version__ = "0.0.0"
+from importlib import import_module
+from typing import TYPE_CHECKING
 
-from planner.analysis import Analysis, State
-from planner.case import Case, ModelSpec, load_case
-from planner.errors import InputError, PlannerError
-from planner.solver import Plan, simulate, solve
-from planner.system import PartitionedSystem, build_system
+from planner.version import __version__
 
-__all__ = [
-    "Analysis",
-    "Case",
-    "InputError",
-    "ModelSpec",
-    "PartitionedSystem",
-    "Plan",
-    "PlannerError",
-    "State",
-    "__version__",
-    "build_system",
-    "load_case",
-    "simulate",
-    "solve",
-]
+_PUBLIC = {
+    "Analysis": "planner.theory.analysis",
+    "State": "planner.theory.analysis",
+    "Case": "planner.case",
+    "ModelSpec": "planner.case",
+    "load_case": "planner.case",
+    "InputError": "planner.errors",
+    "PlannerError": "planner.errors",
+    "StructureError": "planner.errors",
+    "PartitionedSystem": "planner.model.system",
+    "build_system": "planner.model.urdf",
+    "Plan": "planner.ocp.plan",
+    "Problem": "planner.ocp.pipeline",
+    "build": "planner.ocp.pipeline",
+    "simulate": "planner.ocp.pipeline",
+    "solve": "planner.ocp.pipeline",
+}
+
+__all__ = ["Analysis", "Case", "InputError", "ModelSpec", "PartitionedSystem", "Plan",
+           "PlannerError", "Problem", "State", "StructureError", "__version__", "build",
+           "build_system", "load_case", "simulate", "solve"]
+
+
+def __getattr__(name: str):
+    if name in _PUBLIC:
+        value = getattr(import_module(_PUBLIC[name]), name)
+        globals()[name] = value
+        return value
+    raise AttributeError(f"module 'planner' has no attribute '{name}'")
+
+
+if TYPE_CHECKING:  # pragma: no cover
+    from planner.case import Case, ModelSpec, load_case
+    from planner.errors import InputError, PlannerError, StructureError
+    from planner.model.system import PartitionedSystem
+    from planner.model.urdf import build_system
+    from planner.ocp.pipeline import Problem, build, simulate, solve
+    from planner.ocp.plan import Plan
+    from planner.theory.analysis import Analysis, State

@@ -473,8 +473,9 @@ def parse_yaml(text: str):
     return yaml.load(text, Loader=_Loader)
 
 
-def load_case(path: str | Path) -> Case:
-    """Read and validate a YAML case file (names are checked against the URDF later)."""
+def load_case(path: str | Path, overrides: list[str] | None = None) -> Case:
+    """Read and validate a YAML case file (names are checked against the URDF later), with
+    ``key.path=value`` overrides (``--set``) applied on top of the file's own values."""
     path = Path(path)
     if not path.is_file():
         raise InputError("case file not found", file=str(path))
@@ -485,4 +486,32 @@ def load_case(path: str | Path) -> Case:
         where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""
         problem = getattr(error, "problem", None) or str(error).splitlines()[0]
         raise InputError(f"not valid YAML{where}: {problem}", file=str(path)) from None
-    return case_from_dict(data, source=path)
+    if not overrides:
+        return case_from_dict(data, source=path)
+    case_from_dict(data, source=path)  # the file itself must be a valid case
+    return case_from_dict(apply_overrides(data, overrides, str(path)), source=path)
+
+
+def apply_overrides(data: dict, assignments: list[str], file: str) -> dict:
+    """``key.path=value`` assignments (values parsed as YAML) applied to a case's data."""
+    for assignment in assignments or []:
+        key, sep, text = assignment.partition("=")
+        if not sep or not key.strip():
+            raise InputError(f"'{assignment}' is not key.path=value", field="--set")
+        try:
+            value = parse_yaml(text)
+        except yaml.YAMLError:
+            value = text
+        node = data
+        parts = key.strip().split(".")
+        for part in parts[:-1]:
+            child = node.get(part)
+            if child is None or not isinstance(child, dict):
+                child = {} if child is None else child
+                if not isinstance(child, dict):
+                    raise InputError(f"'{part}' is not a section", file=file,
+                                     field=f"--set {key}")
+                node[part] = child
+            node = child
+        node[parts[-1]] = value
+    return data

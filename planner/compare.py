@@ -18,10 +18,14 @@ from pathlib import Path
 
 import numpy as np
 
+from planner.case import Case, load_case
 from planner.jsonio import dumps
-from planner.reactionless import reactionless_path, straight_path
-from planner.simulate import Replay, replay_motion
-from planner.solver import Plan, solve_problem
+from planner.ocp.costs import objective_on_replay
+from planner.ocp.pipeline import Problem
+from planner.ocp.plan import Plan
+from planner.ocp.problem import goal_error
+from planner.replay.simulate import Replay, replay_motion
+from planner.theory.reactionless import reactionless_path, straight_path
 
 MOTIONS = ("reactionless", "optimized", "baseline")
 LABELS = {"reactionless": "(a) reactionless path", "optimized": "(b) optimized plan",
@@ -29,7 +33,7 @@ LABELS = {"reactionless": "(a) reactionless path", "optimized": "(b) optimized p
 
 
 @dataclass
-class Motion:
+class ComparedMotion:
     """One of the three motions: its replay, metrics and limit check."""
 
     name: str
@@ -43,6 +47,10 @@ class Motion:
                 "limit_violations": self.violations, **self.info}
 
     @property
+    def label(self) -> str:
+        return LABELS[self.name]
+
+    @property
     def objective(self) -> dict[str, float]:
         return self.info.get("objective_on_replay", {})
 
@@ -50,7 +58,7 @@ class Motion:
 @dataclass
 class Comparison:
     plan: Plan
-    motions: dict[str, Motion]
+    motions: dict[str, ComparedMotion]
 
     @property
     def system(self):
@@ -87,43 +95,10 @@ def limit_violations(problem, fine: dict) -> dict:
     return out
 
 
-def objective_on_replay(problem, replay: Replay) -> dict[str, float]:
-    """The case's objective terms evaluated on a replayed motion (same weights as the NLP;
-    integrals by the trapezoidal rule on the replay's fine grid)."""
-    w, fine = problem.weights, replay.fine
-    t = fine["t"]
-    terms = {}
-    if w.reaction_force or w.reaction_moment:
-        wrench = fine["wrench"]
-        terms["base_reaction"] = float(np.trapezoid(
-            w.reaction_force * np.sum(wrench[:, :3] ** 2, axis=1)
-            + w.reaction_moment * np.sum(wrench[:, 3:] ** 2, axis=1), t))
-    if np.any(w.base_motion):
-        terms["base_motion"] = float(np.trapezoid(fine["pd"] ** 2 @ w.base_motion, t))
-    if w.effort:
-        terms["effort"] = float(w.effort * np.trapezoid(np.sum(fine["tau"] ** 2, axis=1), t))
-    if w.smoothness:
-        rate = np.diff(fine["tau"], axis=0) / np.diff(t)[:, None]
-        terms["smoothness"] = float(w.smoothness * np.sum(np.sum(rate**2, axis=1) * np.diff(t)))
-    if w.base_attitude:
-        rows = [problem.system.passive_position(f"base_{d}")
-                for d in problem.system.base_rotation_dofs]
-        terms["base_attitude"] = float(w.base_attitude * np.sum(
-            (fine["p"][-1, rows] - problem.p_start[rows]) ** 2))
-    if w.residual_vibration:
-        terms["residual_vibration"] = float(w.residual_vibration * replay.residual_energy)
-    if w.time:
-        terms["time"] = float(w.time * t[-1])
-    terms["total"] = float(sum(terms.values()))
-    return terms
-
-
 def _path_metrics(problem, replay: Replay, q_goal) -> dict:
     metrics = replay.metrics(problem.system, 0.0)
     metrics["replay_deviation"] = None  # the motion is its own replay: nothing to compare
-    from planner.solver import _goal_error
-
-    metrics["goal_error"] = _goal_error(problem, replay.fine["q"][-1],
+    metrics["goal_error"] = goal_error(problem, replay.fine["q"][-1],
                                         replay.p[-1] if problem.system.m else np.zeros(0))
     return metrics
 
@@ -131,28 +106,23 @@ def _path_metrics(problem, replay: Replay, q_goal) -> dict:
 def compare(case, *, quiet: bool = True, extra: float = 3.0, plan: Plan | None = None
             ) -> Comparison:
     """Solve (unless ``plan`` is given) and compare the three motions of ``case``."""
-    from planner.case import Case, load_case
-    from planner.problem import build_problem
-    from planner.system import build_system
-
     if plan is None:
         case = case if isinstance(case, Case) else load_case(case)
-        problem = build_problem(case, build_system(case))
-        plan = solve_problem(problem, quiet=quiet, extra=extra)
+        plan = Problem(case, quiet=quiet).solve(quiet=quiet, extra=extra)
     problem = plan.problem
     system, T = problem.system, plan.duration
     q_goal = plan.knots("q")[-1] if problem.q_goal is None else problem.q_goal
-    motions = {"optimized": Motion("optimized", plan.replay, dict(plan.metrics),
+    motions = {"optimized": ComparedMotion("optimized", plan.replay, dict(plan.metrics),
                                    limit_violations(problem, plan.replay.fine),
                                    {"status": plan.status})}
-    spec = problem.case.warm_start
+    spec = problem.settings.warm_start
     law = reactionless_path(system, problem.q_start, q_goal, problem.p_start, T,
                             null_space=spec.null_space, gain=spec.gain, rtol=1e-10)
     for name, path, info in (
             ("reactionless", law.path, {"law": law.describe()}),
             ("baseline", straight_path(problem.q_start, q_goal, T), {})):
         replay = replay_motion(system, path, T, problem.p_start, problem.pd_start, extra=extra)
-        motions[name] = Motion(name, replay, _path_metrics(problem, replay, q_goal),
+        motions[name] = ComparedMotion(name, replay, _path_metrics(problem, replay, q_goal),
                                limit_violations(problem, replay.fine), info)
     if problem.q_goal is None:
         motions["reactionless"].info["goal_configuration"] = q_goal
@@ -225,7 +195,7 @@ def write(comparison: Comparison, out_dir: str | Path, plots: bool = True) -> di
                                  "by the independent integrator.\n\n"
                                  + table(comparison, markdown=True) + "\n")
     if plots:
-        from planner.plots import plot_comparison
+        from planner.io.plots import plot_comparison
 
         paths.update(plot_comparison(comparison, out))
     return paths

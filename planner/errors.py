@@ -39,3 +39,8 @@ class InputError(PlannerError):
 
 class ModelError(InputError):
     """A model the planner cannot represent faithfully (unsupported joint, bad URDF, ...)."""
+
+
+class StructureError(InputError):
+    """A change to a built problem that needs a new NLP (a term that was zero at build, joint
+    goal <-> operational goal, fixed <-> free time, the model, the grid): build again."""

@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 
 from planner.case import case_from_dict, load_case
-from planner.system import build_system
+from planner.model.urdf import build_system
 
 ROOT = Path(__file__).resolve().parents[1]
 PROBLEMS = ROOT / "problems"

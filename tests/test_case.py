@@ -9,7 +9,7 @@ from support import MODELS
 
 from planner.case import as_matrix, case_from_dict, load_case, resolve_coordinates
 from planner.errors import InputError
-from planner.system import build_system
+from planner.model.urdf import build_system
 
 PLANAR = str(MODELS / "planar_3r_satellite.urdf")
 FLEX = str(MODELS / "flexible_base_2r.urdf")

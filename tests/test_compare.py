@@ -12,9 +12,9 @@ from planner.case import load_case
 from planner.cli import main
 from planner.compare import MOTIONS, _violation_text, compare, limit_violations, table
 from planner.integrate import dopri5
-from planner.reactionless import null_space_projector
-from planner.simulate import NumericDynamics
-from planner.system import build_system
+from planner.model.numeric import NumericDynamics
+from planner.model.urdf import build_system
+from planner.theory.reactionless import null_space_projector
 
 REACTIONLESS = PROBLEMS / "flexible_base/flexible_2r_reactionless.yaml"
 METRICS = {"replay_deviation", "base_attitude_change", "max_reaction_force",
@@ -125,7 +125,7 @@ def test_objective_on_replay_matches_the_plan_objective(reactionless_comparison)
 def test_animations(tmp_path, reactionless_comparison):
     from PIL import Image
 
-    from planner.animate import animate_comparison, animate_plan
+    from planner.io.animate import animate_comparison, animate_plan
 
     gif = animate_plan(reactionless_comparison.plan, tmp_path / "plan.gif", fps=3)
     with Image.open(gif) as image:
@@ -142,7 +142,7 @@ def test_animate_command_and_spatial_model(tmp_path):
     assert main(["animate", str(plan_dir / "solution.json"), "--fps", "2",
                  "--out", str(tmp_path / "a.gif")]) == 0
     assert (tmp_path / "a.gif").stat().st_size > 1000
-    from planner.animate import Skeleton
+    from planner.io.animate import Skeleton
 
     skeleton = Skeleton(build_system(load_case(PROBLEMS / "free_floating/spatial_7dof.yaml")))
     sample = skeleton.at(np.zeros(6), np.array([0.0, -0.3, 0.0, -2.0, 0.0, 1.8, 0.8]))

@@ -7,7 +7,7 @@ import re
 
 from support import ROOT
 
-from planner.cli import _join_vector_options, build_parser
+from planner.cli import build_parser, join_vector_options
 
 README = (ROOT / "README.md").read_text()
 
@@ -35,7 +35,7 @@ def test_commands_in_the_readme_parse():
         words = line.split("#")[0].split()
         if any(w.startswith("[") or w.isupper() or "|" in w for w in words):
             continue  # a synopsis line, checked below
-        parser.parse_args(_join_vector_options(words))  # SystemExit on an unknown option
+        parser.parse_args(join_vector_options(words))  # SystemExit on an unknown option
 
 
 def test_synopsis_options_exist():

@@ -42,11 +42,12 @@ def _best(f, repeat: int = 5) -> float:
 
 def bench_model(path: Path, states: int, compile: bool, rng) -> dict:
     from planner.case import load_case
-    from planner.system import build_system
+    from planner.model.symbolic import EquationsOfMotion
+    from planner.model.urdf import build_system
 
     start = time.perf_counter()
     system = build_system(load_case(path))
-    eq = system.equations
+    eq = EquationsOfMotion.of(system)
     H_p, H_pq, H_q = eq.mass_matrix(eq.p, eq.q)
     c_p, c_q = eq.bias(eq.p, eq.q, eq.pd, eq.qd)
     Hc = ca.Function("Hc", [eq.p, eq.q, eq.pd, eq.qd], [H_p, H_pq, H_q, c_p, c_q])
@@ -156,8 +157,8 @@ def bench_maps(root: Path, grid: int = 100) -> dict:
     """``planner map`` on the spatial 7-DOF model over grid x grid (best of 3, after one
     warm-up that builds the functions)."""
     from planner.case import load_case
-    from planner.maps import coupling_maps
-    from planner.system import build_system
+    from planner.model.urdf import build_system
+    from planner.theory.maps import coupling_maps
 
     case = load_case(root / "problems/free_floating/spatial_7dof.yaml")
     system = build_system(case)

@@ -26,7 +26,7 @@ GOAL_WEIGHT = 1e5  # terminal penalty on the active goal and rest: Crocoddyl's "
 
 def _system(spec: dict):
     from planner.case import case_from_dict
-    from planner.system import build_system
+    from planner.model.urdf import build_system
 
     base = spec["base"]
     model = {"urdf": spec["urdf"], "base": {"type": base["type"], "dofs": base["dofs"]},

@@ -40,15 +40,19 @@ Writes ``results/PEERS.md`` and ``results/peers.json``. The peers are an optiona
 from __future__ import annotations
 
 import json
-import os
 import statistics
-import subprocess
-import sys
 import tempfile
-import time
 from pathlib import Path
 
 import numpy as np
+
+from planner.bench.common import fresh_process, machine
+from planner.case import load_case
+from planner.model.urdf import build_system
+from planner.ocp.costs import objective_on_replay
+from planner.ocp.pipeline import Problem, solve
+from planner.ocp.problem import build_problem
+from planner.replay.simulate import replay_motion, torque_replay
 
 PROBLEMS = {"P1": "problems/benchmarks/p1_planar_3r.yaml",
             "P2": "problems/benchmarks/p2_flexible_2r.yaml",
@@ -62,10 +66,6 @@ PEERS = {"crocoddyl-rk4": ("planner.bench.peer_crocoddyl", ["rk4"]),
 
 def spec_from_case(path: Path) -> dict:
     """The reference problem as plain data, for the peers."""
-    from planner.case import load_case
-    from planner.problem import build_problem
-    from planner.system import build_system
-
     case = load_case(path)
     system = build_system(case)
     problem = build_problem(case, system)
@@ -156,18 +156,6 @@ def knot_spline(t, q, qd) -> HermiteMotion:
     return HermiteMotion(t, q, spline_rates(t, q, qd[0], qd[-1]))
 
 
-def _fresh_process(args: list[str]) -> tuple[float, dict | None, str]:
-    with tempfile.TemporaryDirectory() as cache:
-        env = {**os.environ, "PLANNER_CACHE": cache}
-        start = time.perf_counter()
-        out = subprocess.run([sys.executable, *args], env=env, capture_output=True, text=True,
-                             timeout=7200)
-        wall = time.perf_counter() - start
-    if out.returncode != 0:
-        return wall, None, out.stderr.strip().splitlines()[-1] if out.stderr.strip() else "?"
-    return wall, json.loads(out.stdout.strip().splitlines()[-1]), ""
-
-
 _PLANNER_FIRST = """
 import json, sys
 import planner
@@ -180,20 +168,17 @@ print(json.dumps({"status": plan.status, "iterations": plan.iterations}))
 
 
 def planner_entry(path: Path, repeats: int, intervals: int | None = None) -> dict:
-    from planner.bench.solve import case_nlp, load_problem
-    from planner.solver import initial_guess, make_plan, verify
-
-    first_wall, first, error = _fresh_process(["-c", _PLANNER_FIRST, str(path),
-                                               str(intervals or 0)])
-    case, problem, transcription = load_problem(path, intervals)
-    nlp = case_nlp(case, problem, transcription)
-    times, raw, guess = [], None, None
-    for _ in range(repeats):
-        start = time.perf_counter()
-        guess = initial_guess(nlp, case.warm_start)
-        raw = nlp.solve(guess.pop("w"))
-        times.append(time.perf_counter() - start)
-    plan = verify(make_plan(nlp, raw, guess))
+    """planner's first solve (a fresh process) and its repeats (warm start + IPOPT) on one
+    built problem."""
+    first_wall, first, error = fresh_process(["-c", _PLANNER_FIRST, str(path),
+                                              str(intervals or 0)])
+    case = load_case(path)
+    if intervals:
+        case.transcription.intervals = intervals
+    built = Problem(case)
+    plans = [built.solve() for _ in range(repeats)]
+    times = [plan.warm_start["time_s"] + plan.solve_time_s for plan in plans]
+    plan, transcription = plans[-1], built.transcription
     return {"tool": f"planner ({transcription.name}, N = {transcription.intervals})",
             "first_s": first_wall,
             "first_status": (first or {}).get("status", error), "repeat_s": times,
@@ -203,7 +188,7 @@ def planner_entry(path: Path, repeats: int, intervals: int | None = None) -> dic
 
 def peer_entry(name: str, spec: dict, spec_path: Path, repeats: int) -> dict:
     module, extra = PEERS[name]
-    first_wall, first, error = _fresh_process(["-m", module, str(spec_path), "1", *extra])
+    first_wall, first, error = fresh_process(["-m", module, str(spec_path), "1", *extra])
     if first is None:
         return {"tool": name, "error": f"first solve failed: {error}"}
     import importlib
@@ -262,9 +247,6 @@ def refined_peer_entry(name: str, spec: dict, problem, tolerance: float, folder:
 def replay_peer(problem, result: dict) -> dict:
     """A peer's solution through planner's replay: kinematic (its knot spline, or Drake's
     cubic Hermite) and torque-driven."""
-    from planner.compare import objective_on_replay
-    from planner.simulate import replay_motion, torque_replay
-
     system = problem.system
     t = np.asarray(result["t"], dtype=float)
     motion = HermiteMotion(t, result["q"], result["qd"]) if result.get("motion") == \
@@ -315,9 +297,7 @@ def run(out_dir: str | Path = "results", repeats: int = 5, root: Path | None = N
             problem = plan.problem
             entry["planner"]["replay"] = _planner_replay(plan)
             if plan.status == "unverified":  # also on the grid --refine reaches
-                from planner.solver import solve_problem
-
-                refined = solve_problem(problem, refine=True, quiet=True)
+                refined = solve(load_case(path), refine=True, quiet=True)
                 if refined.verified:
                     print(f"{label}: planner at {refined.transcription.intervals} ...",
                           flush=True)
@@ -328,7 +308,7 @@ def run(out_dir: str | Path = "results", repeats: int = 5, root: Path | None = N
                 spec = spec_from_case(path)
                 spec_path = Path(tmp) / f"{label}.json"
                 spec_path.write_text(json.dumps(spec))
-                tolerance = problem.case.solver.replay_tolerance
+                tolerance = problem.settings.replay_tolerance
                 for peer in peers:
                     print(f"{label}: {peer} ...", flush=True)
                     e = peer_entry(peer, spec, spec_path, repeats)
@@ -340,7 +320,7 @@ def run(out_dir: str | Path = "results", repeats: int = 5, root: Path | None = N
                         entry[f"{peer}-refined"] = refined_peer_entry(
                             peer, spec, problem, tolerance, Path(tmp), repeats)
             results["problems"][label] = {"case": rel, "replay_tolerance":
-                                          problem.case.solver.replay_tolerance, **entry}
+                                          problem.settings.replay_tolerance, **entry}
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     (out / "peers.json").write_text(json.dumps(results, indent=1, default=float) + "\n")
@@ -351,8 +331,6 @@ def run(out_dir: str | Path = "results", repeats: int = 5, root: Path | None = N
 
 
 def _planner_replay(plan) -> dict:
-    from planner.compare import objective_on_replay
-
     return {"objective_on_replay": objective_on_replay(plan.problem, plan.replay)["total"],
             "replay_deviation": plan.metrics["replay_deviation"],
             "base_attitude_change": plan.metrics["base_attitude_change"],
@@ -369,8 +347,6 @@ def _available(peer: str) -> bool:
 
 
 def _machine() -> dict:
-    from planner.bench.solve import _machine as machine
-
     info = machine()
     for name, module in (("crocoddyl", "crocoddyl"), ("drake", "pydrake")):
         try:

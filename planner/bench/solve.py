@@ -17,14 +17,13 @@ Writes ``results/BENCHMARKS.md`` and the raw numbers to ``results/bench-solve.js
 from __future__ import annotations
 
 import json
-import os
-import platform
 import statistics
-import subprocess
-import sys
-import tempfile
-import time
 from pathlib import Path
+
+from planner.bench.common import fresh_process, machine
+from planner.case import load_case
+from planner.ocp.nlp import conserved_components
+from planner.ocp.pipeline import Problem, build, solve
 
 WARM_STARTS = ("reactionless", "linear", "none")
 SWEEP = (25, 50, 100, 200, 400)
@@ -44,64 +43,28 @@ print(json.dumps({"inside_s": time.perf_counter() - start, "status": plan.status
 
 def first_solve(case: Path) -> dict:
     """A fresh process, empty compile cache: wall time from process start to verified plan."""
-    with tempfile.TemporaryDirectory() as cache:
-        env = {**os.environ, "PLANNER_CACHE": cache}
-        start = time.perf_counter()
-        out = subprocess.run([sys.executable, "-c", _FIRST_SOLVE, str(case)], env=env,
-                             capture_output=True, text=True, timeout=3600)
-        wall = time.perf_counter() - start
-    if out.returncode != 0:
-        return {"wall_s": wall, "error": out.stderr.strip().splitlines()[-1:]}
-    return {"wall_s": wall, **json.loads(out.stdout.strip().splitlines()[-1])}
-
-
-def load_problem(case_path: Path, intervals: int | None = None):
-    """(case, problem, transcription) of a case file, on ``intervals`` if given."""
-    from planner.case import load_case
-    from planner.problem import build_problem
-    from planner.system import build_system
-    from planner.transcription import make_transcription
-
-    case = load_case(case_path)
-    if intervals:
-        case.transcription.intervals = intervals
-    problem = build_problem(case, build_system(case))
-    return case, problem, make_transcription(case.transcription.method,
-                                             case.transcription.intervals)
-
-
-def case_nlp(case, problem, transcription, ipopt: dict | None = None, **arguments):
-    """The quiet CollocationNLP of a case with its own solver settings (IPOPT options
-    ``ipopt`` on top of the case's)."""
-    from planner.nlp import CollocationNLP
-
-    return CollocationNLP(problem, transcription, ipopt={**case.solver.ipopt, **(ipopt or {})},
-                          quiet=True, derivatives=case.solver.derivatives,
-                          compile=case.solver.compile, **arguments)
+    wall, result, error = fresh_process(["-c", _FIRST_SOLVE, str(case)], timeout=3600)
+    if result is None:
+        return {"wall_s": wall, "error": [error]}
+    return {"wall_s": wall, **result}
 
 
 def repeat_solves(case_path: Path, kinds=WARM_STARTS, repeats: int = 5) -> dict:
-    """Per warm start: median (warm start + IPOPT) over ``repeats`` on one built NLP."""
-    from planner.solver import initial_guess, make_plan, verify
-
-    case, problem, transcription = load_problem(case_path)
-    nlp = case_nlp(case, problem, transcription)
-    out = {"intervals": transcription.intervals, "method": transcription.name,
+    """Per warm start: median (warm start + IPOPT) over ``repeats`` solves of one built problem
+    (the replay of each solve is timed apart)."""
+    built = build(case_path)
+    nlp = built.nlp
+    out = {"intervals": nlp.transcription.intervals, "method": nlp.transcription.name,
            "build_s": nlp.build_time, "compiled": nlp.compiled, "warm_starts": {}}
     for kind in kinds:
-        spec = case.warm_start.model_copy(update={"kind": kind})
-        totals, ipopt, raw, warm = [], [], None, []
-        for _ in range(repeats):
-            start = time.perf_counter()
-            guess = initial_guess(nlp, spec)
-            warm.append(guess["time_s"])
-            raw = nlp.solve(guess.pop("w"))
-            totals.append(time.perf_counter() - start)
-            ipopt.append(raw["solve_time"])
-        plan = verify(make_plan(nlp, raw, guess))
-        stats = raw["stats"]
+        plans = [built.solve(warm_start=kind) for _ in range(repeats)]
+        warm = [plan.warm_start["time_s"] for plan in plans]
+        ipopt = [plan.solve_time_s for plan in plans]
+        plan = plans[-1]
+        stats = plan.solver_stats
         out["warm_starts"][kind] = {
-            "repeat_s": statistics.median(totals), "ipopt_s": statistics.median(ipopt),
+            "repeat_s": statistics.median([w + i for w, i in zip(warm, ipopt, strict=True)]),
+            "ipopt_s": statistics.median(ipopt),
             "warm_start_first_s": warm[0], "warm_start_s": statistics.median(warm),
             "iterations": plan.iterations, "status": plan.status,
             "ms_per_iteration": 1e3 * statistics.median(ipopt) / max(plan.iterations, 1),
@@ -109,17 +72,14 @@ def repeat_solves(case_path: Path, kinds=WARM_STARTS, repeats: int = 5) -> dict:
             "replay_deviation": plan.metrics["replay_deviation"],
             "t_wall_hess_s": stats.get("t_wall_nlp_hess_l"),
             "t_wall_jac_s": stats.get("t_wall_nlp_jac_g"),
-            "t_wall_g_s": stats.get("t_wall_nlp_g"), "ipopt_last_s": raw["solve_time"],
+            "t_wall_g_s": stats.get("t_wall_nlp_g"), "ipopt_last_s": plan.solve_time_s,
             "t_wall_f_s": (stats.get("t_wall_nlp_f") or 0.0) + (stats.get("t_wall_nlp_grad_f")
                                                                   or 0.0),
-            "reactionless_reached": guess.get("reached")}
+            "reactionless_reached": plan.warm_start.get("reached")}
     return out
 
 
 def grid_sweep(case_path: Path, intervals=SWEEP) -> list[dict]:
-    from planner.case import load_case
-    from planner.solver import solve
-
     rows = []
     for N in intervals:
         case = load_case(case_path)
@@ -134,11 +94,11 @@ def grid_sweep(case_path: Path, intervals=SWEEP) -> list[dict]:
     return rows
 
 
-VARIANTS = {  # name -> (CollocationNLP keyword arguments, IPOPT options)
-    "default": ({}, {}),
-    "velocity defects": ({"conserve_momentum": False}, {}),  # no free-base momentum rows
-    "monotone barrier": ({}, {"mu_strategy": "monotone"}),
-    "IPOPT's own start": ({}, {"warm_start_init_point": "no"}),  # the guess pushed 1e-2 in
+VARIANTS = {  # name -> CollocationNLP keyword arguments
+    "default": {},
+    "velocity defects": {"conserve_momentum": False},  # no free-base momentum rows
+    "monotone barrier": {"ipopt": {"mu_strategy": "monotone"}},
+    "IPOPT's own start": {"ipopt": {"warm_start_init_point": "no"}},  # the guess pushed 1e-2 in
 }
 
 
@@ -146,19 +106,14 @@ def ablation(case_path: Path) -> dict:
     """The case solved by the default NLP and by each variant that applies to it (the
     velocity-defect one only where the base conserves momentum): IPOPT iterations and time,
     status, replay deviation, objective; default warm start."""
-    from planner.nlp import conserved_components
-    from planner.solver import initial_guess, make_plan, verify
-
-    case, problem, transcription = load_problem(case_path)
-    out = {"intervals": transcription.intervals, "variants": {}}
-    for name, (arguments, ipopt) in VARIANTS.items():
-        if "conserve_momentum" in arguments and not conserved_components(problem):
+    case = load_case(case_path)
+    out = {"intervals": case.transcription.intervals, "variants": {}}
+    for name, options in VARIANTS.items():
+        built = Problem(case, **options)
+        if "conserve_momentum" in options and not conserved_components(built.problem):
             continue
-        nlp = case_nlp(case, problem, transcription, ipopt, **arguments)
-        guess = initial_guess(nlp, case.warm_start)
-        raw = nlp.solve(guess.pop("w"))
-        plan = verify(make_plan(nlp, raw, guess))
-        out["variants"][name] = {"iterations": plan.iterations, "ipopt_s": raw["solve_time"],
+        plan = built.solve()
+        out["variants"][name] = {"iterations": plan.iterations, "ipopt_s": plan.solve_time_s,
                                  "status": plan.status, "objective": plan.objective["total"],
                                  "replay_deviation": plan.metrics["replay_deviation"]}
     return out
@@ -166,8 +121,6 @@ def ablation(case_path: Path) -> dict:
 
 def library(root: Path) -> list[Path]:
     """The plannable cases of problems/ (macro-mini is analysis only)."""
-    from planner.case import load_case
-
     cases = []
     for path in sorted((root / "problems").rglob("*.yaml")):
         if path.parent.name == "benchmarks":  # the peers' reference problems: bench peers
@@ -185,7 +138,7 @@ def run(out_dir: str | Path = "results", quick: bool = False, root: Path | None 
         cases = [c for c in cases if c.stem in ("planar_3r", "flexible_2r",
                                                  "planar_3r_reactionless")]
     repeats = 1 if quick else 5
-    results = {"machine": _machine(), "cases": {}, "ablation": {}, "sweep": []}
+    results = {"machine": machine(), "cases": {}, "ablation": {}, "sweep": []}
     for path in cases:
         rel = path.relative_to(root).as_posix()
         print(f"{rel}: first solve ...", flush=True)
@@ -211,9 +164,8 @@ def run(out_dir: str | Path = "results", quick: bool = False, root: Path | None 
 
 def comparison_report(cases: list[Path], root: Path, out: Path) -> Path:
     """results/COMPARISON.md: the compare table of every case, figures in results/figures/."""
-    from planner.case import load_case
     from planner.compare import compare, table, write
-    from planner.plots import plot_comparison
+    from planner.io.plots import plot_comparison
 
     figures = out / "figures"
     sections, headline = [], []
@@ -236,18 +188,6 @@ def comparison_report(cases: list[Path], root: Path, out: Path) -> Path:
     report.write_text("\n".join(text) + "\n")
     print(f"wrote {report}")
     return report
-
-
-def _machine() -> dict:
-    import casadi
-    import pinocchio
-
-    from planner import __version__
-
-    return {"host": platform.node(), "cpu": platform.processor() or platform.machine(),
-            "cores": os.cpu_count(), "python": platform.python_version(),
-            "planner": __version__, "casadi": casadi.__version__,
-            "pinocchio": pinocchio.__version__, "date": time.strftime("%Y-%m-%d")}
 
 
 def markdown(results: dict, quick: bool) -> str:
@@ -369,7 +309,7 @@ HEADLINE_HEADER = [
 
 def _headline_row(name: str, comparison) -> str:
     """The case's own objective, evaluated on each of the three replayed motions."""
-    weights = comparison.plan.problem.case.objective.weights()
+    weights = comparison.plan.case.objective.weights()
     label = " + ".join(weights)
     cells = [comparison.motions[m].objective.get("total") for m in ("reactionless", "optimized",
                                                                     "baseline")]

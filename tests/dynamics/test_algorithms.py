@@ -10,6 +10,7 @@ from support import ALL_SYSTEMS, DATA, get_system, random_state
 
 from planner.dynamics.algorithms import SymbolicModel
 from planner.errors import ModelError
+from planner.model.symbolic import EquationsOfMotion
 
 TOL = 1e-9
 
@@ -22,7 +23,7 @@ def _full_M(model, data, x):
 @pytest.mark.parametrize("name", ALL_SYSTEMS)
 def test_partitioned_blocks_match_pinocchio(name, rng):
     system = get_system(name)
-    model, data, eq = system.model, system.model.createData(), system.equations
+    model, data, eq = system.model, system.model.createData(), EquationsOfMotion.of(system)
     P, Q = system.passive_index, system.active_index
     for _ in range(5):
         p, q, pd, qd = random_state(system, rng)
@@ -58,7 +59,7 @@ def test_partitioned_blocks_match_pinocchio(name, rng):
 @pytest.mark.parametrize("name", ALL_SYSTEMS)
 def test_frame_kinematics_and_momentum_match_pinocchio(name, rng):
     system = get_system(name)
-    model, data, eq = system.model, system.model.createData(), system.equations
+    model, data, eq = system.model, system.model.createData(), EquationsOfMotion.of(system)
     P, Q = system.passive_index, system.active_index
     for _ in range(5):
         p, q, pd, qd = random_state(system, rng)
@@ -89,7 +90,7 @@ def test_frame_kinematics_and_momentum_match_pinocchio(name, rng):
 def test_base_wrench_is_newton_euler_of_the_base_body(name, rng):
     """The wrench the arm exerts on the root body closes the root body's Newton-Euler equation."""
     system = get_system(name)
-    model, data, eq = system.model, system.model.createData(), system.equations
+    model, data, eq = system.model, system.model.createData(), EquationsOfMotion.of(system)
     b = system.base_joint_id
     for _ in range(3):
         p, q, pd, qd = random_state(system, rng)
@@ -110,7 +111,7 @@ def test_base_wrench_is_newton_euler_of_the_base_body(name, rng):
 
 def test_unaligned_prismatic_and_continuous_joints(rng):
     """Negative and oblique axes, a prismatic joint and a continuous joint (as one angle)."""
-    from planner.system import assemble_model, load_urdf
+    from planner.model.urdf import assemble_model, load_urdf
 
     urdf = load_urdf(DATA / "odd_joints.urdf", file="odd_joints.urdf")
     model, _ = assemble_model(urdf, ["x", "yaw", "roll"], [0.5, -1.0, -9.81])

@@ -1,0 +1,38 @@
+"""What the benchmarks share: the machine they ran on, a solve in a fresh process."""
+
+from __future__ import annotations
+
+import json
+import os
+import platform
+import subprocess
+import sys
+import tempfile
+import time
+
+from planner.version import __version__
+
+
+def machine() -> dict:
+    """The machine and the versions a benchmark ran with."""
+    import casadi
+    import pinocchio
+
+    return {"host": platform.node(), "cpu": platform.processor() or platform.machine(),
+            "cores": os.cpu_count(), "python": platform.python_version(),
+            "planner": __version__, "casadi": casadi.__version__,
+            "pinocchio": pinocchio.__version__, "date": time.strftime("%Y-%m-%d")}
+
+
+def fresh_process(args: list[str], timeout: float = 7200) -> tuple[float, dict | None, str]:
+    """Run ``python ARGS`` in a fresh process with an empty compile cache: (wall time, the JSON
+    object its last output line holds or None, the last line of its errors)."""
+    with tempfile.TemporaryDirectory() as cache:
+        env = {**os.environ, "PLANNER_CACHE": cache}
+        start = time.perf_counter()
+        out = subprocess.run([sys.executable, *args], env=env, capture_output=True, text=True,
+                             timeout=timeout)
+        wall = time.perf_counter() - start
+    if out.returncode != 0:
+        return wall, None, out.stderr.strip().splitlines()[-1] if out.stderr.strip() else "?"
+    return wall, json.loads(out.stdout.strip().splitlines()[-1]), ""

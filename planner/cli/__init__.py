@@ -1,0 +1,33 @@
+"""The ``planner`` command line.
+
+Exit codes: 0 success, 2 bad input (one line naming the file and the field), 3 a solve that did
+not produce a verified plan, 1 a bug (with its traceback).
+"""
+
+from __future__ import annotations
+
+import sys
+from collections.abc import Sequence
+
+from planner.cli.commands import parse_coordinates, parse_gain
+from planner.cli.parser import build_parser, join_vector_options
+from planner.errors import EXIT_BAD_INPUT, PlannerError
+
+__all__ = ["build_parser", "join_vector_options", "main", "parse_coordinates", "parse_gain"]
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(join_vector_options(list(sys.argv[1:] if argv is None else argv)))
+    if not getattr(args, "run", None):
+        parser.print_help()
+        return EXIT_BAD_INPUT
+    try:
+        return args.run(args)
+    except PlannerError as error:
+        print(f"planner: error: {error}", file=sys.stderr)
+        return error.exit_code
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

@@ -1,0 +1,310 @@
+"""The verbs: each parses its arguments into the layers' calls and prints what they return.
+No numerics here."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from planner.errors import EXIT_OK, EXIT_UNVERIFIED, InputError
+
+
+def parse_coordinates(text: str | None, names: list[str], option: str,
+                      default: np.ndarray) -> np.ndarray:
+    """``v1,v2,...`` in coordinate order, or ``name=value,...`` (others keep their default)."""
+    values = np.array(default, dtype=float, copy=True)
+    if text is None:
+        return values
+    items = [item.strip() for item in text.split(",") if item.strip()]
+    if items and all("=" in item for item in items):
+        for item in items:
+            name, _, value = item.partition("=")
+            if name.strip() not in names:
+                raise InputError(f"unknown coordinate '{name.strip()}' "
+                                 f"(known: {', '.join(names) or 'none'})", field=option)
+            values[names.index(name.strip())] = _number(value, option)
+        return values
+    if len(items) != len(names):
+        raise InputError(f"expected {len(names)} values ({', '.join(names) or 'none'}), "
+                         f"got {len(items)}", field=option)
+    return np.array([_number(item, option) for item in items], dtype=float)
+
+
+def _number(text: str, option: str) -> float:
+    try:
+        return float(text)
+    except ValueError:
+        raise InputError(f"'{text}' is not a number", field=option) from None
+
+
+def parse_gain(text: str, m: int):
+    """--gain: a scalar, m comma-separated values (diagonal) or m rows separated by ';'."""
+    try:
+        rows = [[float(v) for v in row.split(",")] for row in text.split(";")]
+    except ValueError:
+        raise InputError(f"'{text}' is not a number, a list or a matrix", field="--gain") \
+            from None
+    G = np.array(rows)
+    if G.size == 1:
+        return float(G[0, 0])
+    if G.shape == (1, m):
+        return np.diag(G[0])
+    if G.shape == (m, m):
+        return G
+    raise InputError(f"needs a scalar, {m} values or a {m} x {m} matrix", field="--gain")
+
+
+def _nonnegative(value: float, option: str) -> None:
+    if value < 0:
+        raise InputError("must be >= 0", field=option)
+
+
+def validate(args) -> int:
+    from planner.case import load_case
+    from planner.model.urdf import build_system
+    from planner.ocp.problem import build_problem
+
+    for path in args.cases:
+        case = load_case(path)
+        system = build_system(case)
+        plannable = case.task is not None and case.task.goal is not None
+        if plannable:  # the plan's part of the case, resolved as solve would
+            build_problem(case, system)
+        print(f"{path}: ok ({system.name}: {system.m} passive, {system.n} active coordinates"
+              + ("" if plannable else "; no task.goal: analysis only") + ")")
+    return EXIT_OK
+
+
+def analyze(args) -> int:
+    from planner.case import load_case
+    from planner.jsonio import dumps
+    from planner.model.urdf import build_system
+    from planner.theory.analysis import Analysis, State, render_text
+
+    case = load_case(args.case)
+    system = build_system(case)
+    state = State(
+        p=parse_coordinates(args.p, system.passive, "--p", np.zeros(system.m)),
+        q=parse_coordinates(args.q, system.active, "--q", case.default_active_start(system)),
+        pd=parse_coordinates(args.pd, system.passive, "--pd", np.zeros(system.m)),
+        qd=parse_coordinates(args.qd, system.active, "--qd", np.zeros(system.n)),
+        qdd=parse_coordinates(args.qdd, system.active, "--qdd", np.zeros(system.n)),
+    )
+    analysis = Analysis(system, state)
+    print(dumps(analysis.as_dict()) if args.json else render_text(analysis))
+    return EXIT_OK
+
+
+def _summary(plan, paths) -> str:
+    m = plan.metrics
+    lines = [
+        f"{plan.system.name}: {plan.status} (IPOPT: {plan.ipopt_status}, "
+        f"{plan.iterations} iterations) with {plan.transcription.name}, "
+        f"{plan.transcription.intervals} intervals, T = {plan.duration:g} s",
+        f"  time: build {plan.build_time_s:.2f} s, solve {plan.solve_time_s:.2f} s, "
+        f"warm start ({plan.warm_start.get('kind')}) {plan.warm_start.get('time_s', 0):.2f} s, "
+        f"replay {plan.replay_time_s:.2f} s",
+        "  objective: " + ", ".join(f"{k} = {v:.6g}" for k, v in plan.objective.items()),
+        f"  replay: deviation {m.get('replay_deviation', float('nan')):.2e} "
+        f"(tolerance {plan.problem.settings.replay_tolerance:g}), residual vibration "
+        f"energy {m.get('residual_vibration_energy', 0):.3e} J, peak reaction force "
+        f"{m.get('max_reaction_force', 0):.4g} N, peak torque {m.get('peak_torque', 0):.4g}",
+    ]
+    if m.get("base_attitude_change") is not None:
+        lines.append(f"  base attitude change {m['base_attitude_change']:.3e} rad "
+                     f"(peak {m['peak_base_attitude_change']:.3e})")
+    if len(plan.attempts) > 1:
+        lines.append("  refinement: " + ", ".join(
+            f"N={a['intervals']}: {a['status']} ({a['replay_deviation']:.1e})"
+            for a in plan.attempts))
+    lines.append(f"  wrote {paths['solution'].parent}/")
+    return "\n".join(lines)
+
+
+def solve(args) -> int:
+    from planner.case import load_case
+    from planner.io.plots import plot_plan
+    from planner.io.results import write_solution
+    from planner.ocp.pipeline import solve as solve_case
+
+    case = load_case(args.case, args.set)
+    if args.dt is not None and args.dt <= 0:
+        raise InputError("must be positive", field="--dt")
+    _nonnegative(args.extra, "--extra")
+    plan = solve_case(case, refine=args.refine, quiet=args.quiet, extra=args.extra)
+    out = Path(args.out) if args.out else Path("results") / case.name
+    paths = write_solution(plan, out, dt=args.dt)
+    if not args.no_plots:
+        plot_plan(plan, out)
+    print(_summary(plan, paths))
+    return EXIT_OK if plan.verified else EXIT_UNVERIFIED
+
+
+def simulate(args) -> int:
+    from planner.io.results import read_plan, write_json
+    from planner.simulation import replay_report
+
+    _nonnegative(args.extra, "--extra")
+    path = Path(args.solution)
+    plan = read_plan(path)
+    if args.controller:
+        return _control(args, plan, path)
+    report = replay_report(plan, path, args.extra, torque_driven=args.torque_driven)
+    replay, system = plan.replay, plan.system
+    lines = [f"{system.name}: replay of {path} ({report['planned_status']}), "
+             f"extra {args.extra:g} s",
+             f"  passive deviation from the plan: {replay.deviation:.3e} "
+             f"({report['replay_status']})",
+             f"  residual vibration: energy {replay.residual_energy:.3e} J at the stop"]
+    if replay.residual_amplitude is not None and replay.residual_amplitude.size:
+        lines.append("  amplitude while held still: " + ", ".join(
+            f"{n} {a:.3e}" for n, a in zip(system.passive, replay.residual_amplitude,
+                                          strict=True)))
+    if args.torque_driven:
+        open_loop = report["torque_driven"]
+        lines.append(f"  torque-driven replay (open loop, pin.aba): active deviation "
+                     f"{open_loop['active_deviation']:.3e}, passive deviation "
+                     f"{open_loop['passive_deviation']:.3e}")
+    out = Path(args.out) if args.out else path.parent
+    written = write_json(out / "simulation.json", report)
+    if not args.no_plots:
+        from planner.io.plots import plot_passive_energy, plot_replay
+
+        plot_replay(plan, out / "simulate_replay.png")  # beside solve's own figures
+        if system.m:
+            plot_passive_energy(plan, out / "simulate_passive_energy.png")
+    lines.append(f"  wrote {written}")
+    print("\n".join(lines))
+    return EXIT_OK if report["replay_status"] == "consistent" else EXIT_UNVERIFIED
+
+
+def _control(args, plan, path) -> int:
+    from planner.io.results import write_json
+    from planner.simulation import control_report, control_runs
+
+    system = plan.system
+    if system.m == 0:
+        raise InputError("the system has no passive coordinates to damp", field="--controller")
+    gain = parse_gain(args.gain, system.m)
+    xi = parse_coordinates(args.xi, system.active, "--xi", np.zeros(system.n))
+    if args.extra <= 0:
+        raise InputError("must be > 0 with --controller (the controller runs that long)",
+                         field="--extra")
+    runs = control_runs(plan, gain=gain, xi=xi, duration=args.extra,
+                        start=args.controller_from, velocity_gain=args.velocity_gain)
+    report = control_report(path, runs, gain=gain, xi=xi, duration=args.extra,
+                            start=args.controller_from)
+    lines = [f"{system.name}: vibration suppression (32) from the {args.controller_from} "
+             f"of the plan, {args.extra:g} s, gain {args.gain}"]
+    for name, run in runs.items():
+        lines.append(f"  {name:17s} energy {run.energy[0]:.3e} -> {run.energy[-1]:.3e} J, "
+                     f"decay rate {run.decay_rate():.3f} /s, peak torque {run.peak_torque:.3g}"
+                     + (f", |H_pq (E - H_pq^+ H_pq) xi| <= {run.coupling_null.max():.1e}"
+                        if name.endswith("xi") else ""))
+    out = Path(args.out) if args.out else path.parent
+    written = write_json(out / "control.json", report)
+    if not args.no_plots:
+        from planner.io.plots import plot_control
+
+        plot_control(system.name, runs, out / "control.png")
+    lines.append(f"  wrote {written}")
+    print("\n".join(lines))
+    return EXIT_OK
+
+
+def compare(args) -> int:
+    from planner.case import load_case
+    from planner.compare import compare as compare_case
+    from planner.compare import table, write
+
+    case = load_case(args.case, args.set)
+    _nonnegative(args.extra, "--extra")
+    comparison = compare_case(case, quiet=args.quiet, extra=args.extra)
+    out = Path(args.out) if args.out else Path("results") / case.name
+    paths = write(comparison, out, plots=not args.no_plots)
+    if args.animate:
+        from planner.io.animate import animate_comparison
+
+        paths["animation"] = animate_comparison(comparison, out / "comparison.gif")
+    print(f"{comparison.system.name}: three motions over T = {comparison.plan.duration:g} s, "
+          "each replayed")
+    print(table(comparison))
+    print(f"wrote {paths['json']}, {paths['markdown'].name}"
+          + (", figures" if not args.no_plots else "")
+          + (f", {paths['animation'].name}" if "animation" in paths else ""))
+    if not comparison.plan.verified:
+        print(f"the optimized plan is {comparison.plan.status}: not a verified plan",
+              file=sys.stderr)
+        return EXIT_UNVERIFIED
+    return EXIT_OK
+
+
+def animate(args) -> int:
+    from planner.io.animate import animate_plan
+    from planner.io.results import read_plan
+
+    path = Path(args.solution)
+    plan = read_plan(path)
+    out = Path(args.out) if args.out else path.parent / "animation.gif"
+    if args.fps <= 0:
+        raise InputError("must be positive", field="--fps")
+    animate_plan(plan, out, fps=args.fps)
+    print(f"wrote {out}")
+    return EXIT_OK
+
+
+def coupling_map(args) -> int:
+    from planner.case import load_case
+    from planner.io.plots import plot_maps
+    from planner.model.urdf import build_system
+    from planner.theory.maps import coupling_maps
+
+    case = load_case(args.case)
+    system = build_system(case)
+    if system.m == 0:
+        raise InputError("the system has no passive coordinates: nothing couples",
+                         file=case.label, field="model")
+    for name in args.joints:
+        if name not in system.active:
+            raise InputError(f"'{name}' is not an active joint (active: "
+                             f"{', '.join(system.active)})", file=case.label, field="--joints")
+    if args.joints[0] == args.joints[1]:
+        raise InputError("needs two different joints", field="--joints")
+    if args.grid < 2:
+        raise InputError("must be at least 2", field="--grid")
+    maps = coupling_maps(system, case.default_active_start(system), np.zeros(system.m),
+                         tuple(args.joints), grid=args.grid)
+    out = Path(args.out) if args.out else Path("results") / case.name
+    npz = maps.save(out / "maps.npz")
+    units = system.units()
+    paths = [] if args.no_plots else plot_maps(maps, system.name, out,
+                                               tuple(units[j] for j in args.joints))
+    failing = int(np.sum(~maps.range_condition))
+    print(f"{system.name}: maps over {args.grid} x {args.grid} of {args.joints[0]}, "
+          f"{args.joints[1]} in {maps.time_s:.2f} s; range condition (35) fails at "
+          f"{failing} of {maps.range_condition.size} points; reaction null space dimension "
+          f"{int(maps.null_space_dimension.min())}..{int(maps.null_space_dimension.max())}")
+    print(f"wrote {npz}" + (f" and {len(paths)} figures" if paths else ""))
+    return EXIT_OK
+
+
+def bench(args) -> int:
+    if args.what == "dynamics":
+        from planner.bench.dynamics import run
+
+        run(out_dir=args.out, states=args.states, compile=not args.no_compile)
+    elif args.what == "solve":
+        from planner.bench.solve import run
+
+        run(out_dir=args.out, quick=args.quick)
+    elif args.what == "peers":
+        from planner.bench.peers import run
+
+        run(out_dir=args.out, repeats=1 if args.quick else 5)
+    else:
+        raise InputError(f"unknown benchmark '{args.what}'", field="bench")
+    return EXIT_OK
+
+

@@ -1,0 +1,191 @@
+"""The command line's grammar: verbs, options, their help (argparse)."""
+
+from __future__ import annotations
+
+import argparse
+
+from planner.cli import commands
+from planner.errors import EXIT_BAD_INPUT
+from planner.version import __version__
+
+# options that take a comma-separated list which may start with a minus sign
+VECTOR_OPTIONS = ("--q", "--p", "--qd", "--pd", "--qdd", "--xi", "--gain")
+
+
+def join_vector_options(argv: list[str]) -> list[str]:
+    """Accept ``--q -0.5,1`` as well as ``--q=-0.5,1`` (argparse alone rejects the first)."""
+    out, i = [], 0
+    while i < len(argv):
+        if argv[i] in VECTOR_OPTIONS and i + 1 < len(argv):
+            out.append(f"{argv[i]}={argv[i + 1]}")
+            i += 2
+        else:
+            out.append(argv[i])
+            i += 1
+    return out
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse with usage errors as one line and exit code 2."""
+
+    def error(self, message: str) -> None:  # type: ignore[override]
+        self.exit(EXIT_BAD_INPUT, f"{self.prog}: error: {message}\n")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = _Parser(
+        prog="planner",
+        description="Optimal-control planner for under-actuated manipulators "
+                    "(after K. Yoshida, 'A General Formulation for Under-Actuated Manipulators').",
+    )
+    parser.add_argument("--version", action="version", version=_version_text())
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
+    for add in (_validate, _analyze, _solve, _simulate, _map, _compare, _animate, _bench):
+        add(sub)
+    return parser
+
+
+def _validate(sub) -> None:
+    validate = sub.add_parser("validate", help="check case files (exit 0, or 2 with the error)")
+    validate.add_argument("cases", nargs="+", metavar="CASE.yaml")
+    validate.set_defaults(run=commands.validate)
+
+
+def _analyze(sub) -> None:
+    analyze = sub.add_parser(
+        "analyze", help="the paper's quantities at one state",
+        description="Evaluate the partitioned dynamics and the paper's quantities (13)-(38) at a "
+                    "state. Vectors: comma-separated values in coordinate order, or "
+                    "name=value pairs. Default state: the case's task.start (else zero), "
+                    "passive coordinates zero, rates zero.")
+    analyze.add_argument("case", metavar="CASE.yaml")
+    for opt, what in (("--q", "active coordinates"), ("--p", "passive coordinates"),
+                      ("--qd", "active rates"), ("--pd", "passive rates"),
+                      ("--qdd", "active accelerations (for the reaction on the base)")):
+        analyze.add_argument(opt, metavar="V1,V2,...", help=what)
+    analyze.add_argument("--json", action="store_true", help="print one JSON object")
+    analyze.set_defaults(run=commands.analyze)
+
+
+def _solve(sub) -> None:
+    solve = sub.add_parser(
+        "solve", help="plan a rest-to-rest motion, verify it by an independent replay",
+        description="Plan the case's motion by direct collocation (IPOPT), replay it with an "
+                    "independent integrator, write solution.json, trajectory.csv and plots. "
+                    "Exit 0 for a verified optimal/acceptable plan, 3 otherwise (files still "
+                    "written), 2 for bad input.")
+    solve.add_argument("case", metavar="CASE.yaml")
+    solve.add_argument("--out", help="output directory (default results/<name>/)")
+    solve.add_argument("--set", action="append", metavar="KEY.PATH=VALUE",
+                       help="override a case value, e.g. --set transcription.intervals=100")
+    solve.add_argument("--refine", action="store_true",
+                       help="while the replay contradicts the plan, double the intervals "
+                            "(up to three times)")
+    solve.add_argument("--quiet", action="store_true", help="no IPOPT progress output")
+    solve.add_argument("--dt", type=float, help="resample trajectory.csv with this step [s]")
+    solve.add_argument("--extra", type=float, default=3.0,
+                       help="seconds the replay holds the arm still after the stop (3)")
+    solve.add_argument("--no-plots", action="store_true", help="skip the PNG figures")
+    solve.set_defaults(run=commands.solve)
+
+
+def _simulate(sub) -> None:
+    simulate = sub.add_parser(
+        "simulate", help="replay a solution with the independent integrator",
+        description="Replay a plan: numeric Pinocchio, the planned active motion prescribed "
+                    "through the transcription's interpolant, the passive rows integrated by "
+                    "an adaptive Runge-Kutta method; then hold the arm still for --extra "
+                    "seconds. Exit 3 when the replay contradicts the plan.")
+    simulate.add_argument("solution", metavar="SOLUTION.json")
+    simulate.add_argument("--extra", type=float, default=3.0,
+                          help="seconds the arm is held still after the stop (3)")
+    simulate.add_argument("--torque-driven", action="store_true",
+                          help="also replay open loop: pin.aba driven by the planned torques")
+    simulate.add_argument("--out", help="output directory (default: the solution's)")
+    simulate.add_argument("--no-plots", action="store_true", help="skip the PNG figures")
+    simulate.add_argument("--controller", choices=["rns-damping"],
+                          help="closed-loop vibration suppression (32) for --extra seconds, "
+                               "against the arm held still")
+    simulate.add_argument("--gain", default="1.0", metavar="G",
+                          help="rns-damping gain: scalar, m values (diagonal) or rows a,b;c,d")
+    simulate.add_argument("--xi", metavar="V1,V2,...",
+                          help="rns-damping: a constant null-space motion xi (joint rates)")
+    simulate.add_argument("--controller-from", choices=["stop", "start"], default="stop",
+                          help="run the controller after the plan's stop (default), or from "
+                               "the case's start state instead of the plan")
+    simulate.add_argument("--velocity-gain", type=float, default=50.0,
+                          help="inner joint velocity loop gain [1/s] (50)")
+    simulate.set_defaults(run=commands.simulate)
+
+
+def _map(sub) -> None:
+    mapper = sub.add_parser(
+        "map", help="coupling and compensability maps over two joints",
+        description="Over a grid of two active joints (the others at the start "
+                    "configuration): the dynamic-coupling index (38), the compensability index "
+                    "(36) with the set where (35) fails, the reaction null-space dimension and "
+                    "the smallest singular value of the generalized Jacobian (14); heat maps "
+                    "and maps.npz.")
+    mapper.add_argument("case", metavar="CASE.yaml")
+    mapper.add_argument("--joints", nargs=2, required=True, metavar=("J1", "J2"))
+    mapper.add_argument("--grid", type=int, default=50, help="points per joint (50)")
+    mapper.add_argument("--out", help="output directory (default results/<name>/)")
+    mapper.add_argument("--no-plots", action="store_true", help="skip the PNG figures")
+    mapper.set_defaults(run=commands.coupling_map)
+
+
+def _compare(sub) -> None:
+    comp = sub.add_parser(
+        "compare", help="reactionless path vs optimized plan vs quintic baseline",
+        description="Solve the case, then replay three motions for the same task: (a) the "
+                    "analytic reactionless path (30), (b) the optimized plan, (c) a quintic "
+                    "joint-space baseline; check each against the limits; write "
+                    "comparison.json, comparison.md and overlay plots.")
+    comp.add_argument("case", metavar="CASE.yaml")
+    comp.add_argument("--out", help="output directory (default results/<name>/)")
+    comp.add_argument("--set", action="append", metavar="KEY.PATH=VALUE",
+                      help="override a case value")
+    comp.add_argument("--extra", type=float, default=3.0,
+                      help="seconds each replay holds the arm still after the stop (3)")
+    comp.add_argument("--animate", action="store_true",
+                      help="also write comparison.gif: the three motions side by side")
+    comp.add_argument("--quiet", action="store_true", help="no IPOPT progress output")
+    comp.add_argument("--no-plots", action="store_true", help="skip the PNG figures")
+    comp.set_defaults(run=commands.compare)
+
+
+def _animate(sub) -> None:
+    anim = sub.add_parser("animate", help="a stick-figure GIF of a plan",
+                          description="Animate a solution: links from Pinocchio's frame "
+                                      "placements, the base body as a box, the end-effector "
+                                      "trace, a clock; 2D for planar models, 3D otherwise.")
+    anim.add_argument("solution", metavar="SOLUTION.json")
+    anim.add_argument("--out", metavar="FILE.gif", help="default: animation.gif beside it")
+    anim.add_argument("--fps", type=float, default=15.0, help="frames per second (15)")
+    anim.set_defaults(run=commands.animate)
+
+
+def _bench(sub) -> None:
+    bench = sub.add_parser("bench", help="benchmarks; results go to results/")
+    bench.add_argument("what", choices=["dynamics", "solve", "peers"])
+    bench.add_argument("--quick", action="store_true",
+                       help="solve: a few cases, one repeat, a short grid sweep; peers: one "
+                            "repeat")
+    bench.add_argument("--out", default="results", help="directory of the report (results/)")
+    bench.add_argument("--states", type=int, default=1000, help="batch size (1000)")
+    bench.add_argument("--no-compile", action="store_true",
+                       help="skip the C-compiled variant (needs a C compiler)")
+    bench.set_defaults(run=commands.bench)
+
+
+def _version_text() -> str:
+    try:
+        import casadi
+        import pinocchio
+
+        return (f"planner {__version__} (casadi {casadi.__version__}, "
+                f"pinocchio {pinocchio.__version__})")
+    except ImportError:  # pragma: no cover
+        return f"planner {__version__}"
+
+

@@ -1,0 +1,1 @@
+"""Files and figures: what planner writes (``results``, ``plots``, ``animate``) and reads back."""

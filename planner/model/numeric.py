@@ -1,0 +1,103 @@
+"""The partitioned equation of motion (1) evaluated numerically by Pinocchio (``crba``, ``rnea``,
+gravity and its derivatives): the independent side of every check, never the symbolic layer.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+
+from planner.model.system import PartitionedSystem
+
+
+class NumericDynamics:
+    """Numeric Pinocchio evaluations of one system (one ``data``, reused)."""
+
+    def __init__(self, system: PartitionedSystem) -> None:
+        self.system = system
+        self.model = system.model
+        self.data = system.model.createData()
+        self.P, self.Q = system.passive_index, system.active_index
+        self._PP = np.ix_(self.P, self.P)
+        nv = system.model.nv
+        self._x, self._v, self._a = np.zeros(nv), np.zeros(nv), np.zeros(nv)
+        self._K, self._D = system.stiffness, system.damping
+        self._lower = np.tril_indices(nv, -1)
+
+    def _state(self, p, q, pd, qd, pdd=None, qdd=None):
+        x, v, a = self._x, self._v, self._a
+        x[self.P], x[self.Q], v[self.P], v[self.Q] = p, q, pd, qd
+        a[self.P] = 0.0 if pdd is None else pdd
+        a[self.Q] = 0.0 if qdd is None else qdd
+        return x, v, a
+
+    def mass_matrix(self, x: np.ndarray) -> np.ndarray:
+        """The joint-space inertia matrix, symmetric (Pinocchio may fill one triangle)."""
+        M = pin.crba(self.model, self.data, x).copy()
+        M[self._lower] = M.T[self._lower]
+        return M
+
+    def passive_acceleration(self, p, pd, q, qd, qdd) -> np.ndarray:
+        """p'' from the passive rows of (1), given the active motion:
+        H_p p'' = F_p - (H_pq q'' + c_p), the bracket being the RNEA at p'' = 0."""
+        x, v, a = self._state(p, q, pd, qd, None, qdd)
+        coupled = pin.rnea(self.model, self.data, x, v, a)[self.P]
+        H_p = self.mass_matrix(x)[self._PP]
+        F_p = -self._D @ pd - self._K @ p
+        if len(F_p) == 1:
+            return (F_p - coupled) / H_p[0]
+        return np.linalg.solve(H_p, F_p - coupled)
+
+    def passive_ode(self, active_at):
+        """The passive rows of (1) as y' = f(t, y), y = [p; p'], under the active motion
+        ``active_at(t) -> (q, q', q'')``."""
+        m = self.system.m
+
+        def rhs(t, y):
+            q, qd, qdd = active_at(t)
+            return np.concatenate([y[m:], self.passive_acceleration(y[:m], y[m:], q, qd, qdd)])
+
+        return rhs
+
+    def torques_and_wrench(self, p, q, pd, qd, pdd, qdd) -> tuple[np.ndarray, np.ndarray]:
+        """Active joint torques (rows of (1)) and the wrench the arm exerts on the base body."""
+        s = self.system
+        x, v, a = self._state(p, q, pd, qd, pdd, qdd)
+        tau = pin.rnea(self.model, self.data, x, v, a)
+        b = s.base_joint_id
+        wrench = pin.Force.Zero()
+        for c in range(1, self.model.njoints):
+            if self.model.parents[c] == b:
+                wrench -= self.data.liMi[c].act(self.data.f[c])
+        return tau[self.Q], wrench.vector.copy()
+
+    def passive_energy(self, p, pd, q, p_eq) -> float:
+        """1/2 p'^T H_p p' + V(p) - V(p_eq), the arm locked at q (V: springs and gravity)."""
+        s = self.system
+        H_p = self.mass_matrix(s.full_configuration(p, q))[self._PP]
+        return float(0.5 * pd @ H_p @ pd + self.potential(p, q) - self.potential(p_eq, q))
+
+    def potential(self, p, q) -> float:
+        s = self.system
+        gravity = pin.computePotentialEnergy(self.model, self.data, s.full_configuration(p, q))
+        return float(0.5 * p @ s.stiffness @ p + gravity)
+
+
+def static_equilibrium(system: PartitionedSystem, q: np.ndarray, p0: np.ndarray | None = None,
+                       iterations: int = 50) -> np.ndarray:
+    """Passive coordinates at rest under springs and gravity with the arm locked at q.
+
+    Newton on K p + g_p(p, q) = 0 (numeric Pinocchio), from p0 (default zero).
+    """
+    model, data = system.model, system.model.createData()
+    P = system.passive_index
+    p = np.zeros(system.m) if p0 is None else np.array(p0, dtype=float)
+    for _ in range(iterations):
+        x = system.full_configuration(p, q)
+        residual = system.stiffness @ p + pin.computeGeneralizedGravity(model, data, x)[P]
+        dg = pin.computeGeneralizedGravityDerivatives(model, data, x)[np.ix_(P, P)]
+        step = np.linalg.lstsq(system.stiffness + dg, -residual, rcond=None)[0]
+        p = p + step
+        if np.abs(step).max() < 1e-13 * (1 + np.abs(p).max()):
+            break
+    return p

@@ -1,0 +1,182 @@
+"""The partitioned system: a Pinocchio model whose coordinates split into passive p and active q.
+
+Coordinate order (a contract): passive = base_x, base_y, base_z, base_yaw, base_pitch,
+base_roll (those present), then passive and secondary URDF joints in Pinocchio model order;
+active = all other movable URDF joints, in Pinocchio model order.
+
+The ZYX Euler base coordinates are singular at pitch = +-90 deg, where yaw and roll rates align.
+This module is a leaf: it knows the partition and nothing built on it (the symbolic equations,
+the formulation, the NLP's per-point functions are cached by their own layers, ``X.of(system)``).
+"""
+
+from __future__ import annotations
+
+import weakref
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import ClassVar, Self
+
+import numpy as np
+import pinocchio as pin
+
+
+@dataclass(frozen=True, eq=False)
+class PartitionedSystem:
+    """A Pinocchio model with its coordinates split into passive p and active q (eq. (1)).
+
+    ``model`` is the full model (virtual base joints first, then the URDF's joints); all joints
+    have one coordinate, so configuration and velocity indices coincide. Equality is identity.
+    """
+
+    name: str
+    model: pin.Model
+    passive: list[str]
+    active: list[str]
+    passive_index: np.ndarray  # into the model's q / v
+    active_index: np.ndarray
+    stiffness: np.ndarray  # K, m x m (passive coordinates)
+    damping: np.ndarray  # D, m x m
+    frame: str  # operational frame
+    frame_id: int
+    components: list[str]  # of [x, y, z, roll, pitch, yaw]
+    base_type: str  # free | flexible | fixed
+    base_dofs: list[str]  # in coordinate order
+    base_joint_id: int  # the joint carrying the URDF root body (0: welded to the world)
+    root_link: str
+    secondary: list[str] = field(default_factory=list)  # macro-mini: actuated, analysed as p
+    urdf_path: Path | None = None
+    urdf_sha256: str | None = None
+
+    @property
+    def m(self) -> int:
+        """Number of passive coordinates."""
+        return len(self.passive)
+
+    @property
+    def n(self) -> int:
+        """Number of active coordinates."""
+        return len(self.active)
+
+    @property
+    def has_free_base(self) -> bool:
+        return self.base_type == "free" and bool(self.base_dofs)
+
+    @property
+    def attitude_null_space_defined(self) -> bool:
+        """Whether the attitude-only reaction null space applies: a free base with rotation
+        dofs, and no passive coordinates but the base's (zero momentum of the base
+        coordinates is what eliminates its translation)."""
+        return self.has_free_base and bool(self.base_rotation_dofs) and \
+            self.m == len(self.base_dofs)
+
+    @property
+    def base_rotation_dofs(self) -> list[str]:
+        return [d for d in self.base_dofs if d in ("yaw", "pitch", "roll")]
+
+    @property
+    def base_translation_dofs(self) -> list[str]:
+        return [d for d in self.base_dofs if d in ("x", "y", "z")]
+
+    @property
+    def base_rotation_rows(self) -> list[int]:
+        """Passive indices of the base rotation coordinates (yaw, pitch, roll order)."""
+        return [self.passive_position(f"base_{d}") for d in self.base_rotation_dofs]
+
+    @property
+    def gravity(self) -> np.ndarray:
+        return np.asarray(self.model.gravity.linear, dtype=float)
+
+    @property
+    def gravity_acts(self) -> bool:
+        return bool(np.any(self.gravity != 0.0))
+
+    @property
+    def has_potential(self) -> bool:
+        """Whether the passive coordinates have a potential (springs or gravity)."""
+        return bool(np.any(self.stiffness)) or self.gravity_acts
+
+    def conserved_momentum(self) -> list[tuple[int, int]]:
+        """Components of the momentum h = [linear; angular about the COM] (world axes) that a free
+        base conserves, each paired with the base coordinate whose row it stands for:
+        ``(passive index, component of h)``. The linear momentum along a free translation axis
+        with no gravity component; the angular momentum about z with x, y and yaw free and no
+        other rotation (the planar base: the locks of z, roll and pitch exert a force along z and
+        moments about x, y only), or all of it with all six dofs free (uniform gravity has no
+        moment about the COM). Other components are not claimed, even where conserved (those
+        coordinates keep their velocity defects); none for a flexible or fixed base. Internal
+        forces (passive joints, their springs) leave h unchanged."""
+        if not self.has_free_base:
+            return []
+        gravity = self.gravity
+        index = {dof: i for i, dof in enumerate(self.base_dofs)}  # base coordinates come first
+        pairs = [(index[a], axis) for axis, a in enumerate(("x", "y", "z"))
+                 if a in index and gravity[axis] == 0.0]
+        rotations, translations = set(self.base_rotation_dofs), set(self.base_translation_dofs)
+        if rotations == {"yaw"} and {"x", "y"} <= translations:
+            pairs.append((index["yaw"], 5))
+        elif len(rotations) == 3 and len(translations) == 3:
+            pairs += [(index["roll"], 3), (index["pitch"], 4), (index["yaw"], 5)]
+        return sorted(pairs)
+
+    def passive_position(self, name: str) -> int:
+        """Index of a passive coordinate by name ('base_yaw', a joint name)."""
+        return self.passive.index(name)
+
+    @property
+    def component_rows(self) -> np.ndarray:
+        """Rows of the 6-row Jacobians ([lin; ang]) that the selected components keep."""
+        rows = {"x": 0, "y": 1, "z": 2, "roll": 3, "pitch": 4, "yaw": 5}
+        return np.array([rows[c] for c in self.components], dtype=int)
+
+    def full_configuration(self, p, q) -> np.ndarray:
+        """The model's q vector from passive and active parts."""
+        x = np.zeros(self.model.nv)
+        x[self.passive_index] = np.asarray(p, dtype=float).reshape(-1)
+        x[self.active_index] = np.asarray(q, dtype=float).reshape(-1)
+        return x
+
+    def split(self, x) -> tuple[np.ndarray, np.ndarray]:
+        """Passive and active parts of a model-ordered vector."""
+        x = np.asarray(x, dtype=float).reshape(-1)
+        return x[self.passive_index], x[self.active_index]
+
+    def active_limits(self) -> dict[str, np.ndarray]:
+        """URDF position, velocity and effort limits of the active joints (inf where absent)."""
+        idx = self.active_index
+        return {
+            "lower": np.asarray(self.model.lowerPositionLimit)[idx],
+            "upper": np.asarray(self.model.upperPositionLimit)[idx],
+            "velocity": np.asarray(self.model.velocityLimit)[idx],
+            "effort": np.asarray(self.model.effortLimit)[idx],
+        }
+
+    def passive_forces(self, p, pd) -> np.ndarray:
+        """F_p = -D p' - K dp (19)/(28); dp is the deflection from the zero position."""
+        return -self.damping @ np.asarray(pd, float) - self.stiffness @ np.asarray(p, float)
+
+    def units(self) -> dict[str, str]:
+        """Position unit of every coordinate: m for prismatic joints and base translations."""
+        out = {}
+        for name in self.passive + self.active:
+            joint = self.model.joints[self.model.getJointId(name)]
+            out[name] = "m" if joint.shortname().startswith("JointModelP") else "rad"
+        return out
+
+
+class PerSystem:
+    """Base of the objects a layer builds once per system: ``Cls.of(system)`` returns the one
+    instance of ``Cls`` for ``system`` (built on first use, kept while the system lives), so that
+    each layer caches what it owns instead of hanging it on the system."""
+
+    _instances: ClassVar[weakref.WeakKeyDictionary]
+
+    def __init_subclass__(cls, **kwargs) -> None:
+        super().__init_subclass__(**kwargs)
+        cls._instances = weakref.WeakKeyDictionary()
+
+    @classmethod
+    def of(cls, system: PartitionedSystem) -> Self:
+        instance = cls._instances.get(system)
+        if instance is None:
+            instance = cls._instances[system] = cls(system)
+        return instance

@@ -1,0 +1,210 @@
+"""Exact first and second derivatives of the collocation NLP, assembled from per-point functions.
+
+The Lagrangian is a sum of per-point terms of ``z_j = A_j w`` plus a quadratic and a small
+terminal part, so its constraint Jacobian and Hessian are ``J_j A_j`` and
+``sum_j A_j^T H_j A_j``: the per-point Jacobians J_j and Hessians H_j (CasADi functions built
+once per system, mapped over the points, compiled where that pays) scattered by constant sparse
+matrices. No derivative of the whole expanded graph is generated.
+
+The duration T is an NLP parameter (a built NLP is re-solved for other durations), and the
+Hermite-Simpson midpoint states depend on h = T / N: ``A = A0 + T A1``. The scatter matrices
+are therefore polynomials in T, ``S = S0 + T S1`` for the Jacobian and ``S0 + T S1 + T^2 S2``
+for the Hessian, on one sparsity pattern; the linear defects' Jacobian and the quadratic
+objective's Hessian are small SX functions of the parameters.
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+
+import casadi as ca
+import numpy as np
+
+from planner import codegen
+from planner.errors import InputError
+
+COMPILE_ABOVE = 40_000  # per-point derivative instructions above which "auto" compiles
+THREADS = max(1, min(2, os.cpu_count() or 1))
+THREADED_WORK = 100_000  # instructions per mapped call above which it runs on THREADS
+COMPILED_SPEEDUP = 5.0  # compiled per-point derivatives over interpreted ones, at the least:
+# 4.5x (P1 point_jacobian, 1.6 k instructions) to 15x (P3 point_hessian, 56 k), 101 points
+
+
+def mapped(function: ca.Function, K: int, work: float | None = None) -> ca.Function:
+    """``function`` over K points, on the machine's cores when the work pays for starting the
+    threads (each call starts them: P2's per-point functions, 11-76 k instructions over the
+    points, took 5 ms more per solve on two threads than on one). ``work``: the function's
+    instructions when it cannot say (compiled), in interpreted-instruction equivalents."""
+    if work is None:
+        work = function.n_instructions()
+    if THREADS > 1 and work * K >= THREADED_WORK:
+        return function.map(K, "thread", THREADS)
+    return function.map(K)
+
+
+def maybe_compiled(functions: list[ca.Function], setting: bool | str, *, name: str, label: str,
+                   quiet: bool) -> tuple[list[ca.Function], bool]:
+    """The per-point derivative functions, compiled to C when asked (``compile: true``), or with
+    ``auto`` when already cached or large (the compile is paid once per system, then cached on
+    disk); and whether they were."""
+    if setting is False:
+        return functions, False
+    if not codegen.compiler_available():
+        if setting is True:
+            raise InputError("no C compiler found (install gcc, or set CC)", file=label,
+                             field="solver.compile")
+        return functions, False
+    large = sum(f.n_instructions() for f in functions) > COMPILE_ABOVE
+    cached = all(map(codegen.is_cached, functions))
+    if setting == "auto" and not (large or cached):
+        return functions, False
+    if not cached and not quiet:
+        print(f"planner: compiling the per-point derivatives of {name} with "
+              f"{codegen.compiler()} (once; cached in {codegen.cache_dir()})",
+              file=sys.stderr, flush=True)
+    try:
+        return codegen.compiled_many(list(functions)), True
+    except (RuntimeError, OSError) as error:
+        print(f"planner: compiling failed ({str(error).splitlines()[0]}); using the "
+              "interpreted functions", file=sys.stderr)
+        return functions, False
+
+
+class PolynomialRows:
+    """Row access (CSR arrays) to a sparse matrix whose nonzeros are polynomials in T:
+    ``data[d]`` holds the coefficients of T^d on one common pattern."""
+
+    def __init__(self, pattern: ca.Sparsity, coefficients: list[np.ndarray]) -> None:
+        rows, cols = (np.array(v, dtype=np.int64) for v in pattern.get_triplet())
+        order = np.lexsort((cols, rows))
+        self.indices = cols[order]
+        self.data = [np.asarray(c, dtype=float)[order] for c in coefficients]
+        self.indptr = np.concatenate([[0], np.cumsum(np.bincount(rows,
+                                                                 minlength=pattern.size1()))])
+        self.shape = (pattern.size1(), pattern.size2())
+
+    @classmethod
+    def affine(cls, matrix: ca.SX, parameters: ca.SX, T: int | None) -> PolynomialRows:
+        """A sparse SX matrix of the parameters that is affine in parameter ``T`` (an index, or
+        None) and depends on no other, as A0 + T A1."""
+        function = ca.Function("A", [parameters], [matrix])
+        n = parameters.shape[0]
+
+        def at(t: float) -> np.ndarray:
+            values = np.zeros(n)
+            if T is not None:
+                values[T] = t
+            return np.array(function(values).nonzeros())
+
+        A0, A1, A2 = at(0.0), at(1.0), at(2.0)
+        slope = A1 - A0
+        if not np.allclose(A2, A0 + 2.0 * slope, rtol=0.0, atol=1e-14):
+            raise AssertionError("the point map is not affine in T")
+        return cls(matrix.sparsity(), [A0, slope])
+
+    def rows(self, first: int, last: int) -> PolynomialRows:
+        """Rows first..last-1 (a new object on those rows only)."""
+        start, end = self.indptr[first], self.indptr[last]
+        out = object.__new__(PolynomialRows)
+        out.indices = self.indices[start:end]
+        out.data = [d[start:end] for d in self.data]
+        out.indptr = self.indptr[first:last + 1] - start
+        out.shape = (last - first, self.shape[1])
+        return out
+
+    @property
+    def degree(self) -> int:
+        return max((d for d, c in enumerate(self.data) if np.any(c)), default=0)
+
+
+def triplet(rows, cols, values, shape) -> ca.DM:
+    """A sparse DM from triplets, duplicates summed."""
+    keys = np.asarray(cols, dtype=np.int64) * shape[0] + np.asarray(rows, dtype=np.int64)
+    unique, inverse = np.unique(keys, return_inverse=True)
+    summed = np.bincount(inverse, weights=values, minlength=len(unique))
+    sp = ca.Sparsity.triplet(shape[0], shape[1], (unique % shape[0]).tolist(),
+                             (unique // shape[0]).tolist())
+    return ca.DM(sp, summed)
+
+
+def nonzeros(expr: ca.MX) -> ca.MX:
+    """The nonzeros of a sparse expression as a dense column (their storage order)."""
+    return ca.sparsity_cast(expr, ca.Sparsity.dense(expr.nnz(), 1))
+
+
+def _global_pattern(rows: np.ndarray, cols: np.ndarray, shape) -> tuple[ca.Sparsity, np.ndarray]:
+    """A CasADi sparsity holding (rows, cols), and each pair's position in its nonzeros."""
+    keys = cols.astype(np.int64) * shape[0] + rows
+    unique, inverse = np.unique(keys, return_inverse=True)  # column-major = CasADi's order
+    sp = ca.Sparsity.triplet(shape[0], shape[1], (unique % shape[0]).tolist(),
+                             (unique // shape[0]).tolist())
+    return sp, inverse
+
+
+def _expand_rows(A: PolynomialRows, rows: np.ndarray):
+    """For each requested row of A, its entries: (which request, column, entry index)."""
+    lengths = A.indptr[rows + 1] - A.indptr[rows]
+    request = np.repeat(np.arange(len(rows)), lengths)
+    offsets = np.concatenate([[0], np.cumsum(lengths)[:-1]])
+    entry = A.indptr[rows][request] + np.arange(len(request)) - offsets[request]
+    return request, A.indices[entry], entry
+
+
+def _scatter(rows, cols, src, coefficients: list[np.ndarray], n_src: int, shape):
+    """Scatter matrices S_d, one per power of T, on one global sparsity: nz(global) =
+    sum_d T^d S_d @ source values (duplicates summed)."""
+    keep = np.any([c != 0.0 for c in coefficients], axis=0)
+    rows, cols, src = rows[keep], cols[keep], src[keep]
+    sp, position = _global_pattern(rows, cols, shape)
+    return [triplet(position, src, c[keep], (sp.nnz(), n_src)) for c in coefficients], sp
+
+
+def jacobian_scatter(A: PolynomialRows, z_size: int, J_sp: ca.Sparsity,
+                     row_offsets: np.ndarray, K: int, n_rows: int):
+    """Scatter of the per-point Jacobians J_j (pattern J_sp) into the rows J_j A_j of jac_g."""
+    J_rows, J_cols = (np.array(v) for v in J_sp.get_triplet())
+    nnz_pt = len(J_rows)
+    point = np.repeat(np.arange(K), nnz_pt)
+    local = np.tile(np.arange(nnz_pt), K)
+    request, cols, entry = _expand_rows(A, point * z_size + J_cols[local])
+    rows = row_offsets[point[request]] + J_rows[local[request]]
+    src = point[request] * nnz_pt + local[request]
+    coefficients = [d[entry] for d in A.data[:A.degree + 1]]
+    return _scatter(rows, cols, src, coefficients, nnz_pt * K, (n_rows, A.shape[1]))
+
+
+def hessian_scatter(A: PolynomialRows, z_size: int, H_sp: ca.Sparsity, K: int):
+    """Scatter of the per-point Hessians H_j (full pattern H_sp) into triu(sum A_j^T H_j A_j)."""
+    H_rows, H_cols = (np.array(v) for v in H_sp.get_triplet())
+    nnz_pt = len(H_rows)
+    point = np.repeat(np.arange(K), nnz_pt)
+    local = np.tile(np.arange(nnz_pt), K)
+    r1, r2 = point * z_size + H_rows[local], point * z_size + H_cols[local]
+    len1 = A.indptr[r1 + 1] - A.indptr[r1]
+    len2 = A.indptr[r2 + 1] - A.indptr[r2]
+    pairs = len1 * len2
+    k = np.repeat(np.arange(len(r1)), pairs)
+    t = np.arange(len(k)) - np.concatenate([[0], np.cumsum(pairs)[:-1]])[k]
+    e1 = A.indptr[r1[k]] + t // len2[k]
+    e2 = A.indptr[r2[k]] + t % len2[k]
+    g1, g2 = A.indices[e1], A.indices[e2]
+    upper = g1 <= g2
+    nw = A.shape[1]
+    src = (point[k] * nnz_pt + local[k])[upper]
+    e1, e2 = e1[upper], e2[upper]
+    a = [d[e1] for d in A.data[:A.degree + 1]]
+    b = [d[e2] for d in A.data[:A.degree + 1]]
+    products = [a[0] * b[0]]  # (a0 + T a1)(b0 + T b1)
+    if A.degree:
+        products += [a[0] * b[1] + a[1] * b[0], a[1] * b[1]]
+    return _scatter(g1[upper], g2[upper], src, products, nnz_pt * K, (nw, nw))
+
+
+def scattered(S: list[ca.DM], pattern: ca.Sparsity, values: ca.MX, T) -> ca.MX:
+    """sum_d T^d S_d @ values, as a matrix of the given pattern."""
+    total = ca.mtimes(S[0], values)
+    for degree, S_d in enumerate(S[1:], start=1):
+        if S_d.nnz():
+            total = total + T**degree * ca.mtimes(S_d, values)
+    return ca.sparsity_cast(total, pattern)

@@ -1,0 +1,161 @@
+"""The one solve sequence, and a built problem solved many times.
+
+    problem = planner.build(case)          # system, resolved task, transcribed NLP: once
+    plan = problem.solve()                 # warm start -> IPOPT -> Plan -> replay
+    plan = problem.solve(goal=[1.2, -0.8], duration=2.5, objective={"effort": 1e-2})
+
+``Problem.solve`` changes only what the built NLP takes as bounds or parameters (start, goal,
+duration, objective weights, warm start); anything else raises ``StructureError`` naming the
+key. It never refines the grid: ``solve(case, refine=True)`` does, by building again on doubled
+grids while the replay contradicts the plan. Every caller (the CLI, ``compare``, the benchmarks,
+sweeps) goes through ``solve_once``.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from pydantic import ValidationError
+
+from planner.case import Case, format_validation_error, load_case
+from planner.errors import InputError
+from planner.model.system import PartitionedSystem
+from planner.model.urdf import build_system
+from planner.ocp.nlp import CollocationNLP
+from planner.ocp.plan import Plan, make_plan, verify
+from planner.ocp.problem import PlanningProblem, build_problem
+from planner.ocp.warm_start import KINDS, initial_guess
+from planner.replay.simulate import Replay
+
+REFINEMENTS = 3  # solve(refine=True): up to three doublings of the grid
+
+
+def solve_once(nlp: CollocationNLP, problem: PlanningProblem, warm_start, *, quiet: bool = True,
+               extra: float = 3.0, cache: dict | None = None, case: Case | None = None) -> Plan:
+    """Warm start, IPOPT, the plan read back, its replay: the one solve sequence."""
+    guess = initial_guess(nlp, problem, warm_start, cache)
+    raw = nlp.solve(guess.pop("w"), problem, quiet=quiet)
+    plan = make_plan(nlp, raw, guess, problem)
+    plan.case = case
+    return verify(plan, extra=extra)
+
+
+class Problem:
+    """A case built once (its system, its resolved task, its transcribed NLP) and solved many
+    times without rebuilding. ``build_count`` counts NLP builds (one per ``Problem``).
+
+    ``nlp_options`` are ``CollocationNLP`` keyword arguments (``midpoints``,
+    ``conserve_momentum``, extra ``ipopt`` options), for ablations."""
+
+    def __init__(self, case: Case, *, system: PartitionedSystem | None = None,
+                 quiet: bool = True, cache: dict | None = None, **nlp_options: Any) -> None:
+        self.case = case
+        self.system = system or build_system(case)
+        self.problem = build_problem(case, self.system)
+        self.quiet = quiet
+        self.build_count = 0
+        self._nlp_options = nlp_options
+        self._cache = {} if cache is None else cache  # reactionless paths, by task
+        self.nlp = self._build()
+
+    def _build(self) -> CollocationNLP:
+        nlp = CollocationNLP(self.problem, quiet=self.quiet, **self._nlp_options)
+        self.build_count += 1
+        return nlp
+
+    @property
+    def transcription(self):
+        return self.nlp.transcription
+
+    def solve(self, *, start=None, goal=None, duration=None, objective: dict | None = None,
+              warm_start=None, quiet: bool = True, extra: float = 3.0) -> Plan:
+        """Solve again from a fresh warm start, without rebuilding the NLP.
+
+        ``start``, ``goal``: active coordinates (list in coordinate order or ``{name: value}``);
+        ``goal`` may be an operational goal ``{position, orientation}`` where the case has one.
+        ``duration``: T, or ``{min, max}`` for a free-time case. ``objective``: ``{term:
+        weight}`` for terms non-zero at build (the others keep the case's weights).
+        ``warm_start``: ``reactionless``, ``linear``, ``none`` or a ``Plan``."""
+        case = self.changed(start=start, goal=goal, duration=duration, objective=objective,
+                            warm_start=None if isinstance(warm_start, Plan) else warm_start)
+        problem = self.problem if case is self.case else build_problem(case, self.system)
+        self.nlp.check(problem)
+        spec = warm_start if isinstance(warm_start, Plan) else problem.settings.warm_start
+        return solve_once(self.nlp, problem, spec, quiet=quiet, extra=extra, cache=self._cache,
+                          case=case)
+
+    def changed(self, *, start=None, goal=None, duration=None, objective: dict | None = None,
+                warm_start: str | None = None) -> Case:
+        """The case with these values in place (validated as in a case file), or the case
+        itself when nothing changes."""
+        changes = {"task.start": start, "task.goal": goal, "task.duration": duration,
+                   "warm_start.kind": warm_start}
+        changes = {key: _plain(value) for key, value in changes.items() if value is not None}
+        if warm_start is not None and warm_start not in KINDS:
+            raise InputError(f"'{warm_start}' is not one of {', '.join(KINDS)} or a Plan",
+                             file=self.case.label, field="warm_start")
+        for term, weight in (objective or {}).items():
+            if term not in type(self.case.objective).model_fields:
+                raise InputError(f"unknown objective term '{term}'", file=self.case.label,
+                                 field=f"objective.{term}")
+            changes[f"objective.{term}"] = _plain(weight)
+        if not changes:
+            return self.case
+        case = self.case.model_copy(deep=True)
+        for key, value in changes.items():
+            section, name = key.split(".")
+            try:
+                setattr(getattr(case, section), name, value)
+            except ValidationError as error:
+                field, message = format_validation_error(error)
+                raise InputError(message, file=case.label,
+                                 field=f"{section}.{field}" if field else key) from None
+        return case
+
+    def refined(self, intervals: int) -> Problem:
+        """The same case on another grid: a new build (the system and its per-system functions,
+        and the warm-start cache, are shared)."""
+        case = self.case.model_copy(deep=True)
+        case.transcription.intervals = intervals
+        return Problem(case, system=self.system, quiet=self.quiet, cache=self._cache,
+                       **self._nlp_options)
+
+
+def _plain(value):
+    """numpy arrays and tuples as the lists a case holds."""
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    if isinstance(value, tuple):
+        return list(value)
+    return value
+
+
+def build(case: Case | str | Path, **nlp_options: Any) -> Problem:
+    """Build a case (or a case file) once, to solve it many times (``Problem.solve``)."""
+    return Problem(case if isinstance(case, Case) else load_case(case), **nlp_options)
+
+
+def solve(case: Case | str | Path, *, refine: bool = False, quiet: bool = False,
+          extra: float = 3.0) -> Plan:
+    """Plan the case's motion: build, warm start, IPOPT, replay; with ``refine``, build again on
+    doubled grids (up to three times) while the replay contradicts the plan."""
+    problem = Problem(case if isinstance(case, Case) else load_case(case), quiet=quiet)
+    attempts = []
+    for attempt in range(REFINEMENTS + 1 if refine else 1):
+        if attempt:
+            problem = problem.refined(problem.transcription.intervals * 2)
+        plan = problem.solve(quiet=quiet, extra=extra)
+        attempts.append({"intervals": plan.transcription.intervals, "status": plan.status,
+                         "replay_deviation": plan.metrics["replay_deviation"],
+                         "iterations": plan.iterations})
+        plan.attempts = list(attempts)
+        if plan.status != "unverified":
+            break
+    return plan
+
+
+def simulate(plan: Plan, extra: float = 3.0) -> Replay:
+    """Replay a plan with the independent integrator (and update its metrics and status)."""
+    return verify(plan, extra=extra).replay

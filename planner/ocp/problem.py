@@ -1,0 +1,389 @@
+"""A planning problem: the case's task, limits, objective and solver settings resolved against its
+system.
+
+Everything here is numeric and checked: vectors are in coordinate order, limits are arrays
+(``inf`` where unbounded), objective weights are per coordinate; errors name the field. The
+problem carries everything the layers above need (its settings, the label its errors name), so
+nothing reads the case behind it. ``structure()`` is what a built NLP depends on: two problems
+with the same structure are solved by the same NLP with other bounds and parameters.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+import pinocchio as pin
+
+from planner.case import (
+    Case,
+    Duration,
+    OperationalGoal,
+    ReactionWeights,
+    WarmStart,
+    resolve_coordinates,
+)
+from planner.errors import InputError
+from planner.model.numeric import static_equilibrium
+from planner.model.system import PartitionedSystem
+
+ROTATION_COMPONENTS = ("roll", "pitch", "yaw")
+TERMS = ("base_reaction", "base_motion", "base_attitude", "residual_vibration", "effort",
+         "smoothness", "time")
+
+
+@dataclass(frozen=True)
+class TaskGoal:
+    """An operational-frame goal on the selected components (world frame)."""
+
+    position: np.ndarray | None  # 3
+    rotation: np.ndarray | None  # 3 x 3, world_R_frame
+    position_rows: list[int]  # which of x, y, z
+    rotation_rows: list[int]  # which of roll (x), pitch (y), yaw (z) of the orientation error
+    tolerance: float
+
+
+@dataclass(frozen=True)
+class Weights:
+    """Resolved objective weights (0 = term absent)."""
+
+    reaction_force: float = 0.0
+    reaction_moment: float = 0.0
+    base_motion: np.ndarray = field(default_factory=lambda: np.zeros(0))  # per passive coord
+    base_attitude: float = 0.0
+    residual_vibration: float = 0.0
+    effort: float = 0.0
+    smoothness: float = 0.0
+    time: float = 0.0
+
+    def active_terms(self) -> list[str]:
+        terms = []
+        if self.reaction_force or self.reaction_moment:
+            terms.append("base_reaction")
+        if np.any(self.base_motion):
+            terms.append("base_motion")
+        for name in ("base_attitude", "residual_vibration", "effort", "smoothness", "time"):
+            if getattr(self, name):
+                terms.append(name)
+        return terms
+
+
+@dataclass(frozen=True)
+class Settings:
+    """How the problem is transcribed, started and solved (the case's ``transcription``,
+    ``warm_start`` and ``solver`` sections)."""
+
+    method: str
+    intervals: int
+    warm_start: WarmStart
+    ipopt: dict[str, Any]
+    replay_tolerance: float
+    compile: bool | str
+    derivatives: str
+
+    @classmethod
+    def of_case(cls, case: Case) -> Settings:
+        return cls(method=case.transcription.method, intervals=case.transcription.intervals,
+                   warm_start=case.warm_start.model_copy(), ipopt=dict(case.solver.ipopt),
+                   replay_tolerance=case.solver.replay_tolerance, compile=case.solver.compile,
+                   derivatives=case.solver.derivatives)
+
+
+@dataclass(frozen=True)
+class PlanningProblem:
+    """A rest-to-rest point-to-point motion of the arm of ``system``."""
+
+    system: PartitionedSystem
+    name: str
+    label: str  # where error messages say the problem came from (the case file)
+    settings: Settings
+    q_start: np.ndarray
+    q_goal: np.ndarray | None  # joint-space goal, or None with ``task_goal``
+    task_goal: TaskGoal | None
+    p_start: np.ndarray
+    pd_start: np.ndarray
+    p_goal: np.ndarray | None
+    duration: float  # nominal T (the midpoint of [min, max] for a free final time)
+    duration_bounds: tuple[float, float]  # equal for a fixed T
+    rest: str  # velocity | acceleration
+    torque_limit: np.ndarray
+    velocity_limit: np.ndarray
+    position_lower: np.ndarray  # active
+    position_upper: np.ndarray
+    passive_lower: np.ndarray
+    passive_upper: np.ndarray
+    weights: Weights
+
+    @property
+    def free_time(self) -> bool:
+        return self.duration_bounds[0] != self.duration_bounds[1]
+
+    @property
+    def has_potential(self) -> bool:
+        """Whether the passive coordinates have a potential (springs or gravity)."""
+        return self.system.has_potential
+
+    @property
+    def gravity_acts(self) -> bool:
+        return self.system.gravity_acts
+
+    def structure(self) -> dict[str, Any]:
+        """What an NLP built for this problem depends on, by the case key that sets it."""
+        goal = self.task_goal
+        return {
+            "model": id(self.system),
+            "transcription.method": self.settings.method,
+            "transcription.intervals": self.settings.intervals,
+            "task.duration": "free" if self.free_time else "fixed",
+            "task.goal": "joint" if goal is None else
+            ("operational", goal.position is not None, goal.rotation is not None,
+             tuple(goal.position_rows), tuple(goal.rotation_rows)),
+            "task.passive_goal": self.p_goal is not None,
+            "task.rest": self.rest,
+            **{f"objective.{term}": term in self.weights.active_terms() for term in TERMS},
+        }
+
+
+def structure_change(built: PlanningProblem, new: PlanningProblem) -> str | None:
+    """The first case key whose change needs a new NLP, or None: a term may be weighted 0 where
+    it was not at build, not the other way round (the NLP has no variables for it)."""
+    before, after = built.structure(), new.structure()
+    for key, value in after.items():
+        if key.startswith("objective."):
+            if value and not before[key]:
+                return key
+        elif value != before[key]:
+            return key
+    return None
+
+
+def _limit_vector(value, urdf: np.ndarray, names: list[str], *, file: str, field: str,
+                  kind: str) -> np.ndarray:
+    if value == "urdf":
+        out = np.asarray(urdf, dtype=float).copy()
+        out[~np.isfinite(out)] = np.inf
+        zero = [names[i] for i in np.flatnonzero(out <= 0.0)]
+        if zero:
+            raise InputError(f"the URDF gives joint '{zero[0]}' no {kind} limit (0); "
+                             f"set {field} explicitly", file=file, field=field)
+        return out
+    if value == "none":
+        return np.full(len(names), np.inf)
+    if isinstance(value, (int, float)):
+        out = np.full(len(names), float(value))
+    else:
+        out = resolve_coordinates(value, names, file=file, field=field, default=np.inf)
+    if np.any(out <= 0.0):
+        raise InputError("limits must be positive", file=file, field=field)
+    return out
+
+
+def build_problem(case: Case, system: PartitionedSystem) -> PlanningProblem:
+    """Resolve ``case``'s task against ``system`` (errors name the field)."""
+    file = case.label
+    _check_plannable(case, system)
+    task = case.task
+    limits = _limits(case, system)
+    q_start = resolve_coordinates(task.start, system.active, file=file, field="task.start")
+    _check_within(q_start, limits["position_lower"], limits["position_upper"], system.active,
+                  file, "task.start")
+    q_goal, task_goal = None, None
+    if isinstance(task.goal, OperationalGoal):
+        task_goal = _task_goal(task.goal, system, task.goal_tolerance, file)
+    else:
+        q_goal = resolve_coordinates(task.goal, system.active, file=file, field="task.goal")
+        _check_within(q_goal, limits["position_lower"], limits["position_upper"],
+                      system.active, file, "task.goal")
+    p_start, pd_start = _passive_start(case, system, q_start)
+    p_goal = None if task.passive_goal is None else resolve_coordinates(
+        task.passive_goal.p, system.passive, file=file, field="task.passive_goal.p")
+    if isinstance(task.duration, Duration):
+        bounds = (task.duration.min, task.duration.max)
+        duration = 0.5 * (bounds[0] + bounds[1])
+    else:
+        duration = float(task.duration)
+        bounds = (duration, duration)
+    weights = _weights(case, system, free_time=bounds[0] != bounds[1])
+    if weights.residual_vibration and system.gravity_acts and system.has_free_base:
+        raise InputError("a free base under gravity has no equilibrium to vibrate about",
+                         file=file, field="objective.residual_vibration")
+    return PlanningProblem(
+        system=system, name=case.name or system.name, label=file,
+        settings=Settings.of_case(case), q_start=q_start, q_goal=q_goal, task_goal=task_goal,
+        p_start=p_start, pd_start=pd_start, p_goal=p_goal, duration=duration,
+        duration_bounds=bounds, rest=task.rest, weights=weights, **limits)
+
+
+def _check_plannable(case: Case, system: PartitionedSystem) -> None:
+    """The sections a plan needs, and the combinations it cannot have."""
+    file = case.label
+    if system.secondary:
+        raise InputError("secondary (macro-mini) joints are for analysis only; planning needs "
+                         "passive coordinates", file=file, field="model.secondary_joints")
+    task = case.task
+    if task is None:
+        raise InputError("is required to plan a motion", file=file, field="task")
+    for key in ("start", "goal"):
+        if getattr(task, key) is None:
+            raise InputError("is required to plan a motion", file=file, field=f"task.{key}")
+    if case.warm_start.null_space == "attitude" and not system.attitude_null_space_defined:
+        raise InputError("the attitude-only null space needs a free base with rotation dofs "
+                         "and no other passive coordinates", file=file,
+                         field="warm_start.null_space")
+    if task.rest == "acceleration" and case.transcription.method == "trapezoidal":
+        raise InputError("rest: acceleration needs the hermite-simpson transcription (the "
+                         "trapezoidal interpolant does not use the knot accelerations)",
+                         file=file, field="task.rest")
+
+
+def _limits(case: Case, system: PartitionedSystem) -> dict[str, np.ndarray]:
+    """Torque, velocity and position limits of the active joints, position limits of the
+    passive ones (arrays, inf where unbounded)."""
+    file = case.label
+    urdf = system.active_limits()
+    unbounded = case.limits.position == "none"
+    passive = [np.asarray(limit)[system.passive_index].copy()
+               for limit in (system.model.lowerPositionLimit, system.model.upperPositionLimit)]
+    return {
+        "torque_limit": _limit_vector(case.limits.torque, urdf["effort"], system.active,
+                                      file=file, field="limits.torque", kind="effort"),
+        "velocity_limit": _limit_vector(case.limits.velocity, urdf["velocity"], system.active,
+                                        file=file, field="limits.velocity", kind="velocity"),
+        "position_lower": np.full(system.n, -np.inf) if unbounded else urdf["lower"],
+        "position_upper": np.full(system.n, np.inf) if unbounded else urdf["upper"],
+        "passive_lower": np.full(system.m, -np.inf) if unbounded else passive[0],
+        "passive_upper": np.full(system.m, np.inf) if unbounded else passive[1],
+    }
+
+
+def _passive_start(case: Case, system: PartitionedSystem, q_start: np.ndarray):
+    """(p, p') at t = 0: as given (a map may name some coordinates only: the others start at
+    zero), or at rest at the static equilibrium of the arm at its start."""
+    ps, file = case.task.passive_start, case.label
+    if ps == "equilibrium":
+        return static_equilibrium(system, q_start), np.zeros(system.m)
+    p_start = np.zeros(system.m) if ps is None or ps.p is None else resolve_coordinates(
+        ps.p, system.passive, file=file, field="task.passive_start.p", default=0.0)
+    pd_start = np.zeros(system.m) if ps is None or ps.pd is None else resolve_coordinates(
+        ps.pd, system.passive, file=file, field="task.passive_start.pd", default=0.0)
+    return p_start, pd_start
+
+
+def _check_within(q, lower, upper, names, file, field_name):
+    for i, name in enumerate(names):
+        if not lower[i] - 1e-12 <= q[i] <= upper[i] + 1e-12:
+            raise InputError(f"{name} = {q[i]:g} is outside its position limits "
+                             f"[{lower[i]:g}, {upper[i]:g}]", file=file, field=field_name)
+
+
+def _task_goal(goal: OperationalGoal, system: PartitionedSystem, tolerance: float,
+               file: str) -> TaskGoal:
+    position_rows = [i for i, c in enumerate("xyz") if c in system.components]
+    rotation_rows = [i for i, c in enumerate(ROTATION_COMPONENTS) if c in system.components]
+    if goal.position is not None and not position_rows:
+        raise InputError("model.end_effector.components select no position component",
+                         file=file, field="task.goal.position")
+    if goal.orientation is not None and not rotation_rows:
+        raise InputError("model.end_effector.components select no orientation component",
+                         file=file, field="task.goal.orientation")
+    rotation = None
+    if goal.orientation is not None:
+        w, x, y, z = goal.orientation.quaternion_wxyz
+        rotation = pin.Quaternion(w, x, y, z).toRotationMatrix()
+    return TaskGoal(
+        position=None if goal.position is None else np.asarray(goal.position, dtype=float),
+        rotation=rotation,
+        position_rows=position_rows if goal.position is not None else [],
+        rotation_rows=rotation_rows if goal.orientation is not None else [],
+        tolerance=tolerance)
+
+
+def _weights(case: Case, system: PartitionedSystem, *, free_time: bool) -> Weights:
+    objective, file = case.objective, case.label
+    reaction = objective.base_reaction
+    if isinstance(reaction, ReactionWeights):
+        force, moment = reaction.force, reaction.moment
+    else:
+        force = moment = float(reaction)
+    motion = objective.base_motion
+    if isinstance(motion, dict):
+        base_motion = resolve_coordinates(motion, system.passive, file=file,
+                                          field="objective.base_motion", default=0.0)
+    else:
+        base_motion = np.full(system.m, float(motion))
+    if objective.base_attitude and not (system.has_free_base and system.base_rotation_dofs):
+        raise InputError("applies to a free base with rotation dofs", file=file,
+                         field="objective.base_attitude")
+    if objective.residual_vibration and system.m == 0:
+        raise InputError("needs passive coordinates", file=file,
+                         field="objective.residual_vibration")
+    if objective.time and not free_time:
+        raise InputError("needs a free final time (task.duration: {min, max})", file=file,
+                         field="objective.time")
+    weights = Weights(reaction_force=force, reaction_moment=moment, base_motion=base_motion,
+                      base_attitude=objective.base_attitude,
+                      residual_vibration=objective.residual_vibration, effort=objective.effort,
+                      smoothness=objective.smoothness, time=objective.time)
+    if not weights.active_terms():
+        raise InputError("has no term with a positive weight", file=file, field="objective")
+    return weights
+
+
+# -- the goal in joint space and how far from it a motion ends --------------------------------
+
+
+def goal_configuration(problem: PlanningProblem) -> np.ndarray:
+    """The active goal: task.goal, or for an operational goal a numeric IK solution
+    (Levenberg-Marquardt on the selected components from the start, passive coordinates at
+    their start, steps capped and kept within the joint limits)."""
+    if problem.q_goal is not None:
+        return problem.q_goal
+    system, goal = problem.system, problem.task_goal
+    model, data = system.model, system.model.createData()
+    rows = list(goal.position_rows) + [3 + r for r in goal.rotation_rows]
+
+    def error(q):
+        x = system.full_configuration(problem.p_start, q)
+        pin.framesForwardKinematics(model, data, x)
+        return _goal_residual(goal, data.oMf[system.frame_id]), x
+
+    q, damping = problem.q_start.copy(), 1e-3
+    e, x = error(q)
+    for _ in range(500):
+        if np.abs(e).max() < 1e-10:
+            break
+        J = pin.computeFrameJacobian(model, data, x, system.frame_id, pin.LOCAL_WORLD_ALIGNED)
+        Jq = J[rows][:, system.active_index]
+        step = Jq.T @ np.linalg.solve(Jq @ Jq.T + damping * np.eye(len(rows)), -e)
+        step *= min(1.0, 0.2 / max(np.abs(step).max(), 1e-300))
+        q_new = np.clip(q + step, problem.position_lower, problem.position_upper)
+        e_new, x_new = error(q_new)
+        if np.linalg.norm(e_new) < np.linalg.norm(e):
+            q, e, x, damping = q_new, e_new, x_new, max(damping / 3, 1e-9)
+        else:
+            damping *= 5
+            if damping > 1e6:
+                break
+    return q
+
+
+def _goal_residual(goal: TaskGoal, oMf) -> np.ndarray:
+    """The selected components of the operational frame's error from the goal."""
+    parts = []
+    if goal.position is not None:
+        parts.append((oMf.translation - goal.position)[goal.position_rows])
+    if goal.rotation is not None:
+        parts.append(pin.log3(oMf.rotation @ goal.rotation.T)[goal.rotation_rows])
+    return np.concatenate(parts)
+
+
+def goal_error(problem: PlanningProblem, q_T: np.ndarray, p_T: np.ndarray) -> float:
+    """Distance to the goal at T: joint space, or the operational goal's selected components
+    with the given (replayed) passive coordinates."""
+    if problem.q_goal is not None:
+        return float(np.abs(q_T - problem.q_goal).max())
+    system = problem.system
+    data = system.model.createData()
+    pin.framesForwardKinematics(system.model, data, system.full_configuration(p_T, q_T))
+    return float(np.abs(_goal_residual(problem.task_goal, data.oMf[system.frame_id])).max())

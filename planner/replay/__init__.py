@@ -1,0 +1,1 @@
+"""The replay layer: forward simulation of planned motions, independent of the NLP."""
