@@ -335,7 +335,7 @@ class Limits(Strict):
     position: Literal["urdf", "none"] = "urdf"
 
 
-class Transcription(Strict):
+class TranscriptionSpec(Strict):
     method: Literal["hermite-simpson", "trapezoidal"] = "hermite-simpson"
     intervals: int = Field(50, ge=2, le=5000)
 
@@ -346,7 +346,7 @@ class WarmStart(Strict):
     gain: float = Field(2.0, gt=0.0)
 
 
-class Solver(Strict):
+class SolverSpec(Strict):
     ipopt: dict[str, Any] = Field(default_factory=dict)
     replay_tolerance: float = Field(1e-4, gt=0.0)
     compile: bool | Literal["auto"] = "auto"  # per-point derivatives compiled to C
@@ -361,9 +361,9 @@ class Case(Strict):
     task: Task | None = None
     objective: Objective = Field(default_factory=lambda: Objective(**DEFAULT_OBJECTIVE))
     limits: Limits = Field(default_factory=Limits)
-    transcription: Transcription = Field(default_factory=Transcription)
+    transcription: TranscriptionSpec = Field(default_factory=TranscriptionSpec)
     warm_start: WarmStart = Field(default_factory=WarmStart)
-    solver: Solver = Field(default_factory=Solver)
+    solver: SolverSpec = Field(default_factory=SolverSpec)
     source: Path | None = Field(None, exclude=True)  # the file it came from, if any
 
     @field_validator("warm_start", mode="before")

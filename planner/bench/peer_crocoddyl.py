@@ -74,7 +74,6 @@ def _actuation(crocoddyl, state, system):
 
 def build(spec: dict, integrator: str = "rk4"):
     import crocoddyl
-    import pinocchio as pin
 
     system = _system(spec)
     model = system.model
@@ -83,12 +82,44 @@ def build(spec: dict, integrator: str = "rk4"):
     state = crocoddyl.StateMultibody(model)
     actuation, nu, how = _actuation(crocoddyl, state, system)
     T, N = float(spec["duration"]), int(spec["intervals"])
-    dt = T / N
-    objective = spec["objective"]
 
     def control_index(i):  # column of u for active joint i
         return Q[i] if nu == nv else i
 
+    running = _running_costs(crocoddyl, state, system, spec["objective"], nu, control_index)
+    terminal = _terminal_costs(crocoddyl, state, system, spec, nu)
+    lower, upper = np.zeros(nu), np.zeros(nu)
+    for i in range(system.n):
+        lower[control_index(i)] = -spec["torque_limit"][i]
+        upper[control_index(i)] = spec["torque_limit"][i]
+
+    def dynamics(costs):
+        dam = crocoddyl.DifferentialActionModelFreeFwdDynamics(state, actuation, costs)
+        dam.u_lb, dam.u_ub = lower, upper
+        return dam
+
+    if integrator == "rk4":
+        def integrate(dam, step):
+            return crocoddyl.IntegratedActionModelRK(dam, crocoddyl.RKType.four, step)
+    else:
+        def integrate(dam, step):
+            return crocoddyl.IntegratedActionModelEuler(dam, step)
+
+    running_model = integrate(dynamics(running), T / N)
+    terminal_model = integrate(dynamics(terminal), 0.0)
+    x0 = np.zeros(2 * nv)
+    x0[P] = spec.get("p_start", np.zeros(system.m))
+    x0[Q] = spec["q_start"]
+    problem = crocoddyl.ShootingProblem(x0, [running_model] * N, terminal_model)
+    # one thread: on this 2-core machine Crocoddyl's OpenMP split of the 50 nodes makes every
+    # calc/calcDiff about 10x slower (thread synchronisation), so one is its best setting
+    problem.nthreads = 1
+    return system, problem, x0, nu, how
+
+
+def _running_costs(crocoddyl, state, system, objective: dict, nu: int, control_index):
+    """base_motion (passive rates) and effort, as Crocoddyl residual costs."""
+    nv, P = system.model.nv, system.passive_index
     running = crocoddyl.CostModelSum(state, nu)
     motion = objective.get("base_motion", {})
     if motion:
@@ -105,7 +136,16 @@ def build(spec: dict, integrator: str = "rk4"):
         running.addCost("effort", crocoddyl.CostModelResidual(
             state, crocoddyl.ActivationModelWeightedQuad(wu),
             crocoddyl.ResidualModelControl(state, nu)), 1.0)
+    return running
 
+
+def _terminal_costs(crocoddyl, state, system, spec: dict, nu: int):
+    """The goal and rest as a stiff penalty (Crocoddyl's "constraint"), and the residual
+    vibration energy (quadratic about p = 0 with the goal's H_p)."""
+    import pinocchio as pin
+
+    model, objective = system.model, spec["objective"]
+    nv, P, Q = model.nv, system.passive_index, system.active_index
     x_goal = np.zeros(2 * nv)
     x_goal[Q] = spec["q_goal"]
     terminal = crocoddyl.CostModelSum(state, nu)
@@ -125,34 +165,7 @@ def build(spec: dict, integrator: str = "rk4"):
         terminal.addCost("residual_vibration", crocoddyl.CostModelResidual(
             state, crocoddyl.ActivationModelWeightedQuad(objective["residual_vibration"] * w_vib),
             crocoddyl.ResidualModelState(state, np.zeros(2 * nv), nu)), 1.0)
-
-    lower, upper = np.zeros(nu), np.zeros(nu)
-    for i in range(system.n):
-        lower[control_index(i)] = -spec["torque_limit"][i]
-        upper[control_index(i)] = spec["torque_limit"][i]
-
-    def dynamics(costs):
-        dam = crocoddyl.DifferentialActionModelFreeFwdDynamics(state, actuation, costs)
-        dam.u_lb, dam.u_ub = lower, upper
-        return dam
-
-    if integrator == "rk4":
-        def integrate(dam, step):
-            return crocoddyl.IntegratedActionModelRK(dam, crocoddyl.RKType.four, step)
-    else:
-        def integrate(dam, step):
-            return crocoddyl.IntegratedActionModelEuler(dam, step)
-
-    running_model = integrate(dynamics(running), dt)
-    terminal_model = integrate(dynamics(terminal), 0.0)
-    x0 = np.zeros(2 * nv)
-    x0[P] = spec.get("p_start", np.zeros(system.m))
-    x0[Q] = spec["q_start"]
-    problem = crocoddyl.ShootingProblem(x0, [running_model] * N, terminal_model)
-    # one thread: on this 2-core machine Crocoddyl's OpenMP split of the 50 nodes makes every
-    # calc/calcDiff about 10x slower (thread synchronisation), so one is its best setting
-    problem.nthreads = 1
-    return system, problem, x0, nu, how
+    return terminal
 
 
 def _initial_guess(spec: dict, system, x0, nu):

@@ -44,7 +44,6 @@ def _build_plant(spec: dict):
     """The finalized plant and, per spec coordinate, its index in Drake's state vector."""
     from pydrake.multibody.parsing import Parser
     from pydrake.multibody.plant import MultibodyPlant
-    from pydrake.multibody.tree import PlanarJoint, RevoluteJoint, RevoluteSpring
 
     plant = MultibodyPlant(time_step=0.0)
     (model,) = Parser(plant).AddModels(spec["urdf"])
@@ -61,23 +60,7 @@ def _build_plant(spec: dict):
         if np.any(mat != np.diag(np.diag(mat))):
             raise NotImplementedError(f"non-diagonal base {name}: no Drake joint element for it")
 
-    # The joint connects the world frame to the root link's own frame (its URDF link frame).
-    world, child = plant.world_frame(), root.body_frame()
-    if dofs == ["yaw"]:
-        joint = plant.AddJoint(RevoluteJoint("base_yaw_joint", world, child, [0.0, 0.0, 1.0],
-                                             damping=float(D[0, 0])))
-        if K[0, 0] != 0.0:
-            plant.AddForceElement(RevoluteSpring(joint, 0.0, float(K[0, 0])))
-        base_index = {dofs[0]: 0}
-    elif sorted(dofs) == sorted(_PLANAR_DOFS):
-        if np.any(K != 0.0):
-            raise NotImplementedError("a spring on a planar base: no Drake force element for it")
-        order = [dofs.index(d) for d in _PLANAR_DOFS]
-        joint = plant.AddJoint(PlanarJoint("base_planar_joint", world, child,
-                                           damping=np.diag(D)[order]))
-        base_index = {d: i for i, d in enumerate(_PLANAR_DOFS)}  # PlanarJoint: (x, y, theta)
-    else:
-        raise NotImplementedError(f"base dofs {dofs}: only ['yaw'] or planar (x, y, yaw)")
+    joint, base_index = _add_base_joint(plant, root, dofs, K, D)
 
     active = [plant.GetJointByName(name, model) for name in spec["active"]]
     actuators = []
@@ -101,6 +84,31 @@ def _build_plant(spec: dict):
         "u": [a.input_start() for a in actuators],
     }
     return plant, idx, K
+
+
+def _add_base_joint(plant, root, dofs: list[str], K: np.ndarray, D: np.ndarray):
+    """The base's joint (and spring) from the world to the root link: (joint, index of each
+    base dof in the joint's coordinates)."""
+    from pydrake.multibody.tree import PlanarJoint, RevoluteJoint, RevoluteSpring
+
+    # The joint connects the world frame to the root link's own frame (its URDF link frame).
+    world, child = plant.world_frame(), root.body_frame()
+    if dofs == ["yaw"]:
+        joint = plant.AddJoint(RevoluteJoint("base_yaw_joint", world, child, [0.0, 0.0, 1.0],
+                                             damping=float(D[0, 0])))
+        if K[0, 0] != 0.0:
+            plant.AddForceElement(RevoluteSpring(joint, 0.0, float(K[0, 0])))
+        base_index = {dofs[0]: 0}
+    elif sorted(dofs) == sorted(_PLANAR_DOFS):
+        if np.any(K != 0.0):
+            raise NotImplementedError("a spring on a planar base: no Drake force element for it")
+        order = [dofs.index(d) for d in _PLANAR_DOFS]
+        joint = plant.AddJoint(PlanarJoint("base_planar_joint", world, child,
+                                           damping=np.diag(D)[order]))
+        base_index = {d: i for i, d in enumerate(_PLANAR_DOFS)}  # PlanarJoint: (x, y, theta)
+    else:
+        raise NotImplementedError(f"base dofs {dofs}: only ['yaw'] or planar (x, y, yaw)")
+    return joint, base_index
 
 
 def _build_program(spec: dict):
@@ -205,24 +213,10 @@ def _max_violation(prog, result) -> float:
     return worst
 
 
-def solve(spec: dict, repeats: int = 5) -> dict:
-    """Solve ``spec`` with Drake DirectCollocation + IPOPT ``repeats`` times; see module doc."""
-    import pydrake.planning  # noqa: F401 - import before timing the build
-    from pydrake.solvers import IpoptSolver
-
-    start = time.perf_counter()
-    plant, dircol, prog, idx, x0, Hp = _build_program(spec)
-    build_s = time.perf_counter() - start
-
-    solver = IpoptSolver()
-    if not solver.available():
-        raise RuntimeError("Drake's IpoptSolver is not available")
+def _timed_solves(spec, plant, dircol, prog, idx, x0, solver, repeats):
+    """``repeats`` solves from the same fresh guess: the first result, the times, and the
+    iterations (parsed from IPOPT's log file)."""
     sid = solver.solver_id()
-    prog.SetSolverOption(sid, "max_iter", MAX_ITER)
-    prog.SetSolverOption(sid, "print_level", 0)  # console: silent
-    prog.SetSolverOption(sid, "sb", "yes")  # no IPOPT banner on the console
-    prog.SetSolverOption(sid, "file_print_level", 5)
-
     solve_s: list[float] = []
     iterations: list[int | None] = []
     first = None
@@ -237,17 +231,11 @@ def solve(spec: dict, repeats: int = 5) -> dict:
             iterations.append(_ipopt_iterations(log))
             if first is None:
                 first = result
-    result = first
+    return first, solve_s, iterations
 
-    details = result.get_solver_details()
-    ipopt_status = details.ConvertStatusToString()
-    t = dircol.GetSampleTimes(result)
-    X = dircol.GetStateSamples(result)
-    U = dircol.GetInputSamples(result)
 
-    def rows(index: list[int], A: np.ndarray) -> list[list[float]]:
-        return A[index, :].T.tolist()
-
+def _notes(prog, result, idx, Hp, solve_s, iterations) -> list[str]:
+    """What the Drake peer does, for the report."""
     notes = [
         "Drake DirectCollocation: cubic Hermite states, first-order-hold inputs, dynamics "
         "collocated at interval midpoints (Hermite-Simpson); running cost by Drake's trapezoid "
@@ -272,6 +260,39 @@ def solve(spec: dict, repeats: int = 5) -> dict:
             "Residual vibration as a terminal cost 0.5 pd'H_p pd + 0.5 p'K p with H_p a constant "
             f"= {np.round(Hp, 6).tolist()} (base block of the mass matrix at q_goal, base at "
             "p_start; closest equivalent of the planner's H_p(q_goal)); damping not in it.")
+    return notes
+
+
+def solve(spec: dict, repeats: int = 5) -> dict:
+    """Solve ``spec`` with Drake DirectCollocation + IPOPT ``repeats`` times; see module doc."""
+    import pydrake.planning  # noqa: F401 - import before timing the build
+    from pydrake.solvers import IpoptSolver
+
+    start = time.perf_counter()
+    plant, dircol, prog, idx, x0, Hp = _build_program(spec)
+    build_s = time.perf_counter() - start
+
+    solver = IpoptSolver()
+    if not solver.available():
+        raise RuntimeError("Drake's IpoptSolver is not available")
+    sid = solver.solver_id()
+    prog.SetSolverOption(sid, "max_iter", MAX_ITER)
+    prog.SetSolverOption(sid, "print_level", 0)  # console: silent
+    prog.SetSolverOption(sid, "sb", "yes")  # no IPOPT banner on the console
+    prog.SetSolverOption(sid, "file_print_level", 5)
+
+    result, solve_s, iterations = _timed_solves(spec, plant, dircol, prog, idx, x0, solver,
+                                                repeats)
+    details = result.get_solver_details()
+    ipopt_status = details.ConvertStatusToString()
+    t = dircol.GetSampleTimes(result)
+    X = dircol.GetStateSamples(result)
+    U = dircol.GetInputSamples(result)
+
+    def rows(index: list[int], A: np.ndarray) -> list[list[float]]:
+        return A[index, :].T.tolist()
+
+    notes = _notes(prog, result, idx, Hp, solve_s, iterations)
     return {
         "peer": PEER,
         "version": _drake_version(),

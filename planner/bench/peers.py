@@ -389,44 +389,50 @@ def markdown(results: dict) -> str:
         "knots, and that interpolant accelerates at 4x and -2x the step's acceleration.",
         ""]
     for label, entry in results["problems"].items():
-        lines += [f"## {label}: `{entry['case']}`", "",
-                  "| tool | first [s] | repeat [s] | iterations | status | own objective | "
-                  "J replayed | replay deviation | residual energy [J] | base attitude at T "
-                  "[rad] | peak joint rate [rad/s] | open loop | repeat ratio |",
-                  "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
-        reference = entry.get("planner-refined", entry["planner"])  # the verified one
-        planner_repeat = statistics.median(reference["repeat_s"])
-        for key in ("planner", "planner-refined", *_with_refined(PEERS)):
-            e = entry.get(key)
-            if e is None:
-                continue
-            if "error" in e:
-                lines.append(f"| {e['tool']} | {e['error']} |" + " |" * 11)
-                continue
-            r = e.get("replay", {})
-            repeat = statistics.median(e["repeat_s"])
-
-            def f(x, fmt=".3g"):
-                return "n/a" if x is None else format(x, fmt)
-
-            lines.append(
-                f"| {e['tool']} | {e['first_s']:.2f} | {repeat:.3f} | {e['iterations']} | "
-                f"{e['status']} | {f(e['objective'], '.5g')} | "
-                f"{f(r.get('objective_on_replay'), '.5g')} | {f(r.get('replay_deviation'))} | "
-                f"{f(r.get('residual_vibration_energy'))} | "
-                f"{f(r.get('base_attitude_change'))} | {f(r.get('peak_joint_rate'))} | "
-                f"{f(r.get('open_loop_active_deviation'))} | "
-                f"{f(repeat / planner_repeat, '.2g')} |")
-        lines.append("")
-        for peer in PEERS:
-            sweep = entry.get(f"{peer}-refined", {}).get("sweep")
-            if sweep:
-                steps = "; ".join(
-                    f"N = {r['intervals']}: deviation {r['replay_deviation']:.2g}, J replayed "
-                    f"{r['objective_on_replay']:.5g}, {r['solve_s']:.3f} s, {r['status']}"
-                    for r in sweep)
-                lines += [f"{peer} on finer grids (one solve each): {steps}.", ""]
+        lines += _problem_section(label, entry)
     return "\n".join(lines + _targets(results))
+
+
+def _problem_section(label: str, entry: dict) -> list[str]:
+    """One problem's table (every tool) and the finer-grid sweeps of refined peers."""
+    lines = [f"## {label}: `{entry['case']}`", "",
+             "| tool | first [s] | repeat [s] | iterations | status | own objective | "
+             "J replayed | replay deviation | residual energy [J] | base attitude at T "
+             "[rad] | peak joint rate [rad/s] | open loop | repeat ratio |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    reference = entry.get("planner-refined", entry["planner"])  # the verified one
+    planner_repeat = statistics.median(reference["repeat_s"])
+
+    def f(x, fmt=".3g"):
+        return "n/a" if x is None else format(x, fmt)
+
+    for key in ("planner", "planner-refined", *_with_refined(PEERS)):
+        e = entry.get(key)
+        if e is None:
+            continue
+        if "error" in e:
+            lines.append(f"| {e['tool']} | {e['error']} |" + " |" * 11)
+            continue
+        r = e.get("replay", {})
+        repeat = statistics.median(e["repeat_s"])
+        lines.append(
+            f"| {e['tool']} | {e['first_s']:.2f} | {repeat:.3f} | {e['iterations']} | "
+            f"{e['status']} | {f(e['objective'], '.5g')} | "
+            f"{f(r.get('objective_on_replay'), '.5g')} | {f(r.get('replay_deviation'))} | "
+            f"{f(r.get('residual_vibration_energy'))} | "
+            f"{f(r.get('base_attitude_change'))} | {f(r.get('peak_joint_rate'))} | "
+            f"{f(r.get('open_loop_active_deviation'))} | "
+            f"{f(repeat / planner_repeat, '.2g')} |")
+    lines.append("")
+    for peer in PEERS:
+        sweep = entry.get(f"{peer}-refined", {}).get("sweep")
+        if sweep:
+            steps = "; ".join(
+                f"N = {r['intervals']}: deviation {r['replay_deviation']:.2g}, J replayed "
+                f"{r['objective_on_replay']:.5g}, {r['solve_s']:.3f} s, {r['status']}"
+                for r in sweep)
+            lines += [f"{peer} on finer grids (one solve each): {steps}.", ""]
+    return lines
 
 
 def _refined_target(e: dict, refined: dict, tolerance, repeat: float, ours, factor) -> str:

@@ -211,6 +211,17 @@ def markdown(results: dict, quick: bool) -> str:
         "| replay [s] | status | replay deviation |",
         "|---|---|---|---|---|---|---|---|---|---|",
     ]
+    lines += _solve_rows(results)
+    lines += _warm_start_section(results)
+    lines += _ipopt_time_section(results)
+    lines += _ablation_section(results)
+    lines += _sweep_section(results)
+    lines += ["", _targets(results), ""]
+    return "\n".join(lines)
+
+
+def _solve_rows(results: dict) -> list[str]:
+    lines = []
     for name, c in results["cases"].items():
         default = c["warm_starts"]["reactionless"]
         first = c["first"]
@@ -222,7 +233,11 @@ def markdown(results: dict, quick: bool) -> str:
             f"{default['ipopt_s']:.2f} | {default['iterations']} | "
             f"{default['ms_per_iteration']:.1f} | {default['replay_s']:.2f} | "
             f"{default['status']} | {default['replay_deviation']:.1e} |")
-    lines += ["", "## Warm starts (IPOPT iterations; status)", "",
+    return lines
+
+
+def _warm_start_section(results: dict) -> list[str]:
+    lines = ["", "## Warm starts (IPOPT iterations; status)", "",
               "| case | reactionless goal reached | reactionless | linear | none |",
               "|---|---|---|---|---|"]
     for name, c in results["cases"].items():
@@ -230,7 +245,11 @@ def markdown(results: dict, quick: bool) -> str:
         cells = [f"{w[k]['iterations']} ({w[k]['status']})" for k in WARM_STARTS]
         lines.append(f"| {name} | {w['reactionless'].get('reactionless_reached')} | "
                      + " | ".join(cells) + " |")
-    lines += ["", "## Where the IPOPT time goes (default warm start, last repeat)", "",
+    return lines
+
+
+def _ipopt_time_section(results: dict) -> list[str]:
+    lines = ["", "## Where the IPOPT time goes (default warm start, last repeat)", "",
               "Function and derivative evaluations as IPOPT's callbacks timed them; the rest of "
               "IPOPT's wall time is its own work, almost all of it the sparse LDL^T "
               "factorizations and solves of the KKT system (MUMPS).", "",
@@ -245,7 +264,11 @@ def markdown(results: dict, quick: bool) -> str:
         own = total - sum(parts)
         lines.append(f"| {name} | {total:.3f} | " + " | ".join(f"{v:.3f}" for v in parts)
                      + f" | {own:.3f} | {own / max(total, 1e-12):.0%} |")
-    lines += ["", "## Ablations: what the defaults buy", "",
+    return lines
+
+
+def _ablation_section(results: dict) -> list[str]:
+    lines = ["", "## Ablations: what the defaults buy", "",
               "Each case solved by the default NLP and by variants of it, one change each "
               "(default warm start): **velocity defects** = without the free-base momentum rows "
               "(7) (the base velocity defects instead; free bases only); **monotone barrier** = "
@@ -259,15 +282,18 @@ def markdown(results: dict, quick: bool) -> str:
             lines.append(f"| {name} | {c['intervals']} | {variant} | {r['iterations']} | "
                          f"{r['ipopt_s']:.2f} | {r['status']} | {r['replay_deviation']:.1e} | "
                          f"{r['objective']:.8g} |")
-    lines += ["", f"## Grid sweep: {SWEEP_CASE}", "",
+    return lines
+
+
+def _sweep_section(results: dict) -> list[str]:
+    lines = ["", f"## Grid sweep: {SWEEP_CASE}", "",
               "| intervals | iterations | IPOPT [s] | ms/iteration | build [s] | status "
               "| replay deviation | objective |", "|---|---|---|---|---|---|---|---|"]
     for r in results["sweep"]:
         lines.append(f"| {r['intervals']} | {r['iterations']} | {r['ipopt_s']:.2f} | "
                      f"{r['ms_per_iteration']:.1f} | {r['build_s']:.2f} | {r['status']} | "
                      f"{r['replay_deviation']:.1e} | {r['objective']:.5g} |")
-    lines += ["", _targets(results), ""]
-    return "\n".join(lines)
+    return lines
 
 
 def _targets(results: dict) -> str:

@@ -182,38 +182,47 @@ def plot_comparison(comparison, out_dir: str | Path) -> dict[str, Path]:
     paths["joints"] = finish(fig, out / "comparison_joints.png")
 
     if system.m:
-        m = system.m
-        cols = 3 if m > 4 else (2 if m > 1 else 1)
-        rows = int(np.ceil(m / cols))
-        fig, axes = plt.subplots(rows, cols, figsize=(4.2 * cols, 2.6 * rows), squeeze=False)
-        for i, name in enumerate(system.passive):
-            ax = axes.flat[i]
-            for key, motion in motions.items():
-                r = motion.replay
-                t = np.concatenate([r.fine["t"], r.hold.get("t", [])])
-                p = np.concatenate([r.fine["p"][:, i], r.hold["p"][:, i]]) if r.hold else \
-                    r.fine["p"][:, i]
-                ax.plot(t, p, label=motion.label, **STYLES[key])
-            ax.axvline(comparison.plan.duration, color="0.6", lw=0.8)
-            ax.set_title(name, fontsize=9)
-            ax.set_xlabel("t [s]", fontsize=8)
-        for ax in axes.flat[m:]:
-            ax.axis("off")
-        axes.flat[0].legend(fontsize=7)
-        fig.suptitle(f"{system.name}: passive coordinates, replayed (stop at the grey line)")
-        paths["base"] = finish(fig, out / "comparison_base.png")
+        paths.update(_plot_passive_comparison(comparison, out))
+    return paths
 
-        fig, ax = plt.subplots(figsize=(8, 3.2))
+
+def _plot_passive_comparison(comparison, out: Path) -> dict[str, Path]:
+    """The three motions' passive coordinates and residual vibration energy, replayed."""
+    plt = pyplot()
+    system, motions = comparison.system, comparison.motions
+    paths = {}
+    m = system.m
+    cols = 3 if m > 4 else (2 if m > 1 else 1)
+    rows = int(np.ceil(m / cols))
+    fig, axes = plt.subplots(rows, cols, figsize=(4.2 * cols, 2.6 * rows), squeeze=False)
+    for i, name in enumerate(system.passive):
+        ax = axes.flat[i]
         for key, motion in motions.items():
-            hold = motion.replay.hold
-            if hold:
-                ax.plot(hold["t"], _positive(hold["energy"]), label=motion.label, **STYLES[key])
-        ax.set_yscale("log")
-        ax.set_xlabel("t [s]")
-        ax.set_ylabel("passive energy [J]")
-        ax.set_title("residual vibration after the stop (arm held still)")
-        ax.legend(fontsize=7)
-        paths["vibration"] = finish(fig, out / "comparison_vibration.png")
+            r = motion.replay
+            t = np.concatenate([r.fine["t"], r.hold.get("t", [])])
+            p = np.concatenate([r.fine["p"][:, i], r.hold["p"][:, i]]) if r.hold else \
+                r.fine["p"][:, i]
+            ax.plot(t, p, label=motion.label, **STYLES[key])
+        ax.axvline(comparison.plan.duration, color="0.6", lw=0.8)
+        ax.set_title(name, fontsize=9)
+        ax.set_xlabel("t [s]", fontsize=8)
+    for ax in axes.flat[m:]:
+        ax.axis("off")
+    axes.flat[0].legend(fontsize=7)
+    fig.suptitle(f"{system.name}: passive coordinates, replayed (stop at the grey line)")
+    paths["base"] = finish(fig, out / "comparison_base.png")
+
+    fig, ax = plt.subplots(figsize=(8, 3.2))
+    for key, motion in motions.items():
+        hold = motion.replay.hold
+        if hold:
+            ax.plot(hold["t"], _positive(hold["energy"]), label=motion.label, **STYLES[key])
+    ax.set_yscale("log")
+    ax.set_xlabel("t [s]")
+    ax.set_ylabel("passive energy [J]")
+    ax.set_title("residual vibration after the stop (arm held still)")
+    ax.legend(fontsize=7)
+    paths["vibration"] = finish(fig, out / "comparison_vibration.png")
     return paths
 
 

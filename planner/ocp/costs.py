@@ -190,7 +190,7 @@ TERM_TYPES: tuple[type[Term], ...] = (BaseReaction, BaseMotion, Effort, Smoothne
                                       BaseAttitude, ResidualVibration)
 
 
-class Objective:
+class CostSum:
     """The problem's weighted sum of terms (those with a non-zero weight), running terms first."""
 
     def __init__(self, problem: PlanningProblem) -> None:
@@ -218,4 +218,4 @@ class Objective:
 def objective_on_replay(problem: PlanningProblem, replay) -> dict[str, float]:
     """The problem's objective terms evaluated on a replayed motion (same weights as the NLP;
     integrals by the trapezoidal rule on the replay's fine grid)."""
-    return Objective(problem).on_replay(problem, replay)
+    return CostSum(problem).on_replay(problem, replay)

@@ -113,7 +113,7 @@ class Parameters:
     weights, the start attitude (``base_attitude``), an operational goal's position and
     rotation (column-major), in this order; only those the problem has."""
 
-    def __init__(self, problem: PlanningProblem, objective: costs.Objective) -> None:
+    def __init__(self, problem: PlanningProblem, objective: costs.CostSum) -> None:
         blocks = [("scale", 1)]
         if not problem.free_time:
             blocks.append(("T", 1))
@@ -130,7 +130,7 @@ class Parameters:
             self.slices[name] = slice(start, start + size)
             start += size
         self.size = start
-        self.objective = objective
+        self.costs = objective
         self.mx, self.sx = ca.MX.sym("par", self.size), ca.SX.sym("par", self.size)
 
     def index(self, name: str) -> int | None:
@@ -145,7 +145,7 @@ class Parameters:
         out[self.slices["scale"]] = scale
         if "T" in self.slices:
             out[self.slices["T"]] = problem.duration
-        for term in self.objective.terms:
+        for term in self.costs.terms:
             out[self.slices[term.name]] = term.weights(problem)
         if "attitude_start" in self.slices:
             out[self.slices["attitude_start"]] = problem.p_start[problem.system.base_rotation_rows]
@@ -172,10 +172,10 @@ class CollocationNLP:
             (derivatives or settings.derivatives)
         self.compile = settings.compile if compile is None else compile
         self.quiet, self.compiled = quiet, False
-        self.objective = costs.Objective(problem)
+        self.costs = costs.CostSum(problem)
         self.uses_equilibrium = bool(problem.weights.residual_vibration and problem.gravity_acts)
         self.layout = self._layout(midpoints)
-        self.parameters = Parameters(problem, self.objective)
+        self.parameters = Parameters(problem, self.costs)
         self.w = ca.MX.sym("w", self.layout.size)
         self._build(midpoints, conserve_momentum)
         self._options = self._ipopt_options({**settings.ipopt, **(ipopt or {})}, quiet)
@@ -192,7 +192,7 @@ class CollocationNLP:
         N = transcription.intervals
         return Layout(nv=m + n, m=m, knots=N + 1, mids=N if transcription.has_midpoints else 0,
                       points=transcription.points, n_tau=n,
-                      n_wrench=6 if "base_reaction" in self.objective.names else 0,
+                      n_wrench=6 if "base_reaction" in self.costs.names else 0,
                       mid_rows=3 * (m + n) if midpoints == "separated" else m,
                       free_time=problem.free_time,
                       equilibrium=m if self.uses_equilibrium else 0)
@@ -296,7 +296,7 @@ class CollocationNLP:
                            time_order=list(self.transcription.time_order()))
         par = self.parameters.mx
         terms = {term.name: term.nlp(at, self.parameters.of(par, term.name))
-                 for term in self.objective.running}
+                 for term in self.costs.running}
         return (sum(terms.values()) if terms else ca.MX(0)), terms
 
     def _terminal(self, b: dict) -> tuple[ca.MX, dict]:
@@ -312,7 +312,7 @@ class CollocationNLP:
         at = costs.Terminal(p=p_N, q=q_N, pd=pd_N, p_eq=ca.SX.zeros(m) if p_eq is None else p_eq,
                             attitude_start=self.parameters.of(ps, "attitude_start"))
         terms = {term.name: term.nlp(at, self.parameters.of(ps, term.name))
-                 for term in self.objective.terminal}
+                 for term in self.costs.terminal}
         rotation = self.parameters.of(ps, "goal_rotation")
         rows = terminal_rows(self.problem, p_N, q_N, p_eq, self.parameters.of(ps, "goal_position"),
                              None if rotation is None else ca.reshape(rotation, 3, 3))
