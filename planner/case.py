@@ -256,7 +256,7 @@ class Task(Strict):
     duration: float | Duration = 5.0
     start: Coordinates | None = None
     goal: Coordinates | OperationalGoal | None = None
-    passive_start: PassiveState | Literal["equilibrium"] | None = None
+    passive_start: PassiveState | Literal["equilibrium", "zero"] | None = None
     passive_goal: PassiveGoal | None = None
     rest: Literal["velocity", "acceleration"] = "velocity"
     goal_tolerance: float = Field(1e-6, gt=0.0)
@@ -279,8 +279,13 @@ class Task(Strict):
 
 
 class ReactionWeights(Strict):
+    """``base_reaction`` as weights of the force and the moment; ``static: exclude`` (the
+    default) penalizes the dynamic reaction, the wrench minus the static wrench of the same
+    configuration at rest (the arm's weight, which no motion removes); ``include`` all of it."""
+
     force: float = Field(1.0, ge=0.0)
     moment: float = Field(1.0, ge=0.0)
+    static: Literal["exclude", "include"] = "exclude"
 
 
 DEFAULT_OBJECTIVE = {"base_reaction": 1.0, "effort": 1e-3}
@@ -289,8 +294,9 @@ DEFAULT_OBJECTIVE = {"base_reaction": 1.0, "effort": 1e-3}
 class Objective(Strict):
     """The ``objective:`` section: a weighted sum of named terms (weights >= 0).
 
-    Terms not listed weigh 0; without an ``objective:`` section the objective is
-    ``base_reaction: 1.0, effort: 1.0e-3``.
+    Terms not listed weigh 0, but ``jerk``, whose default ``auto`` is a small weight relative
+    to the effort of the quintic motion (``planner.ocp.problem.auto_jerk_weight``); without an
+    ``objective:`` section the objective is ``base_reaction: 1.0, effort: 1.0e-3``.
     """
 
     base_reaction: float | ReactionWeights = 0.0
@@ -299,9 +305,10 @@ class Objective(Strict):
     residual_vibration: float = Field(0.0, ge=0.0)
     effort: float = Field(0.0, ge=0.0)
     smoothness: float = Field(0.0, ge=0.0)
+    jerk: float | Literal["auto"] = "auto"
     time: float = Field(0.0, ge=0.0)
 
-    @field_validator("base_reaction", "base_motion", mode="after")
+    @field_validator("base_reaction", "base_motion", "jerk", mode="after")
     @classmethod
     def _nonnegative(cls, value: Any) -> Any:
         weights = value.values() if isinstance(value, dict) else \
@@ -312,10 +319,12 @@ class Objective(Strict):
         return value
 
     def weights(self) -> dict[str, Any]:
-        """The non-zero terms."""
+        """The non-zero terms the case chose (the automatic jerk regularizer is not one)."""
         out = {}
         for key in type(self).model_fields:
             value = getattr(self, key)
+            if value == "auto":
+                continue
             zero = value == 0.0 if isinstance(value, float) else (
                 isinstance(value, dict) and not any(value.values())) or (
                 isinstance(value, ReactionWeights) and value.force == value.moment == 0.0)
@@ -335,9 +344,22 @@ class Limits(Strict):
     position: Literal["urdf", "none"] = "urdf"
 
 
+DEFAULT_INTERVALS = 50  # where ``intervals: auto`` starts (a case that verifies there stays)
+
+
 class TranscriptionSpec(Strict):
+    """``intervals``: a number (that grid, refined only with ``--refine``), or ``auto``: start at
+    ``DEFAULT_INTERVALS`` uniform intervals and refine the mesh where the replay's checks fail."""
+
     method: Literal["hermite-simpson", "trapezoidal"] = "hermite-simpson"
-    intervals: int = Field(50, ge=2, le=5000)
+    intervals: int | Literal["auto"] = "auto"
+
+    @field_validator("intervals")
+    @classmethod
+    def _range(cls, value: Any) -> Any:
+        if isinstance(value, int) and not 2 <= value <= 5000:
+            raise ValueError("must be auto or between 2 and 5000")
+        return value
 
 
 class WarmStart(Strict):

@@ -65,10 +65,7 @@ def dopri5(f: Callable[[float, np.ndarray], np.ndarray], t0: float, y0, t1: floa
         zero = np.zeros_like(y)
         return Solution([t, t + 1.0], [np.array([y, zero, zero, zero, zero])])
     k1 = np.asarray(f(t, y), dtype=float)
-    scale = atol + rtol * np.abs(y)
-    d0, d1 = _rms(y / scale), _rms(k1 / scale)
-    h = 0.01 * d0 / d1 if d0 > 1e-5 and d1 > 1e-5 else 1e-6
-    h = min(h, span)
+    h = min(_initial_step(f, t, y, k1, rtol, atol), span)
     times, coefficients = [t], []
     for _ in range(max_steps):
         if t >= t1:
@@ -95,9 +92,22 @@ def dopri5(f: Callable[[float, np.ndarray], np.ndarray], t0: float, y0, t1: floa
         if norm > 1.0:
             factor = min(factor, 1.0)
         h *= factor
-        if h < 1e-14 * max(1.0, abs(t)):
+        if norm > 1.0 and h < 1e-14 * max(1.0, abs(t)):  # rejected, and no smaller step left
             raise RuntimeError(f"step size underflow at t = {t:g}")
     raise RuntimeError(f"more than {max_steps} steps")
+
+
+def _initial_step(f, t: float, y: np.ndarray, k1: np.ndarray, rtol: float, atol: float
+                  ) -> float:
+    """The first step: Hairer, Norsett and Wanner's estimate (Solving ODEs I, II.4), from the
+    sizes of y, y' and of y'' (one explicit Euler step): robust to a tiny non-zero y."""
+    scale = atol + rtol * np.abs(y)
+    d0, d1 = _rms(y / scale), _rms(k1 / scale)
+    h0 = 1e-6 if d0 < 1e-5 or d1 < 1e-5 else 0.01 * d0 / d1
+    k2 = np.asarray(f(t + h0, y + h0 * k1), dtype=float)
+    d2 = _rms((k2 - k1) / scale) / h0
+    h1 = max(1e-6, 1e-3 * h0) if max(d1, d2) <= 1e-15 else (0.01 / max(d1, d2)) ** 0.2
+    return min(100.0 * h0, h1)
 
 
 def _rms(x: np.ndarray) -> float:

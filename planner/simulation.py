@@ -21,9 +21,12 @@ def replay_report(plan: Plan, path: Path, extra: float, torque_driven: bool = Fa
     planned_status = plan.status
     verify(plan, extra=extra)
     replay = plan.replay
-    consistent = replay.deviation <= plan.problem.settings.replay_tolerance
+    consistent = not plan.failed_checks
     report = {"solution": str(path), "planned_status": planned_status,
               "replay_status": "consistent" if consistent else "contradicts the plan",
+              "failed_checks": plan.failed_checks,
+              "verification": {name: check.as_dict()
+                               for name, check in plan.verification.items()},
               "metrics": plan.metrics, "extra_s": extra,
               "residual_vibration": {"energy_at_stop": replay.residual_energy,
                                      "amplitude_after_stop": replay.residual_amplitude,

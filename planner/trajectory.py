@@ -71,11 +71,29 @@ class Trajectory:
         c = 2 * (a0 - 2 * ac + a1) / h**2
         return np.array([self.pos[k], self.vel[k], a0 / 2, b / 6, c / 12])
 
+    def stationary_times(self, order: int) -> np.ndarray:
+        """Times inside the intervals where the interpolant's derivative of this order vanishes
+        (order 1: where positions, order 2: where velocities have their extrema), over all
+        coordinates: the exact extrema are at these times or at the knots."""
+        times = []
+        for k in range(self.intervals):
+            h = self.t[k + 1] - self.t[k]
+            coefficients = self.position_polynomial(k)  # rows: s^0, s^1, ...
+            for j in range(coefficients.shape[1]):
+                poly = np.polynomial.Polynomial(coefficients[:, j]).deriv(order)
+                if poly.degree() < 1 or not np.any(poly.coef):
+                    continue
+                roots = poly.roots()
+                real = roots[np.abs(roots.imag) <= 1e-12 * max(1.0, h)].real
+                times.extend(self.t[k] + real[(real > 0.0) & (real < h)])
+        return np.unique(np.asarray(times, dtype=float))
+
     def _locate(self, t: np.ndarray):
+        """Interval of each time (a knot starts its interval; T ends the last), the time into
+        it, and its length (column)."""
         t = np.clip(np.asarray(t, dtype=float), self.t[0], self.t[-1])
-        h = self.t[1] - self.t[0]
-        k = np.minimum(((t - self.t[0]) / h).astype(int), self.intervals - 1)
-        return k, (t - self.t[k])[:, None], h
+        k = np.clip(np.searchsorted(self.t, t, side="right") - 1, 0, self.intervals - 1)
+        return k, (t - self.t[k])[:, None], (self.t[k + 1] - self.t[k])[:, None]
 
 
 class Polynomial:

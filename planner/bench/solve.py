@@ -107,9 +107,10 @@ def ablation(case_path: Path) -> dict:
     velocity-defect one only where the base conserves momentum): IPOPT iterations and time,
     status, replay deviation, objective; default warm start."""
     case = load_case(case_path)
-    out = {"intervals": case.transcription.intervals, "variants": {}}
+    out = {"intervals": None, "variants": {}}
     for name, options in VARIANTS.items():
         built = Problem(case, **options)
+        out["intervals"] = built.transcription.intervals
         if "conserve_momentum" in options and not conserved_components(built.problem):
             continue
         plan = built.solve()

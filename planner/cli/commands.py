@@ -98,11 +98,16 @@ def analyze(args) -> int:
 
 
 def _summary(plan, paths) -> str:
-    m = plan.metrics
+    m, refinement = plan.metrics, plan.refinement
+    failed = f", failing {', '.join(plan.failed_checks)}" if plan.failed_checks else ""
+    grid = f"{plan.transcription.intervals} intervals" + (
+        f" ({refinement['refinements']} refinements from {refinement['requested']}: "
+        f"{refinement['reason']})" if refinement.get("refinements") else
+        (" (auto)" if refinement.get("requested") == "auto" else ""))
     lines = [
-        f"{plan.system.name}: {plan.status} (IPOPT: {plan.ipopt_status}, "
-        f"{plan.iterations} iterations) with {plan.transcription.name}, "
-        f"{plan.transcription.intervals} intervals, T = {plan.duration:g} s",
+        f"{plan.system.name}: {plan.status}{failed} (IPOPT: {plan.ipopt_status}, "
+        f"{plan.iterations} iterations) with {plan.transcription.name}, {grid}, "
+        f"T = {plan.duration:g} s",
         f"  time: build {plan.build_time_s:.2f} s, solve {plan.solve_time_s:.2f} s, "
         f"warm start ({plan.warm_start.get('kind')}) {plan.warm_start.get('time_s', 0):.2f} s, "
         f"replay {plan.replay_time_s:.2f} s",
@@ -117,7 +122,8 @@ def _summary(plan, paths) -> str:
                      f"(peak {m['peak_base_attitude_change']:.3e})")
     if len(plan.attempts) > 1:
         lines.append("  refinement: " + ", ".join(
-            f"N={a['intervals']}: {a['status']} ({a['replay_deviation']:.1e})"
+            f"N={a['intervals']}: {a['status']}"
+            + (f" ({', '.join(a['failed_checks'])})" if a.get("failed_checks") else "")
             for a in plan.attempts))
     lines.append(f"  wrote {paths['solution'].parent}/")
     return "\n".join(lines)
@@ -148,7 +154,7 @@ def simulate(args) -> int:
 
     _nonnegative(args.extra, "--extra")
     path = Path(args.solution)
-    plan = read_plan(path)
+    plan = read_plan(path, args.set)
     if args.controller:
         return _control(args, plan, path)
     report = replay_report(plan, path, args.extra, torque_driven=args.torque_driven)
@@ -156,8 +162,12 @@ def simulate(args) -> int:
     lines = [f"{system.name}: replay of {path} ({report['planned_status']}), "
              f"extra {args.extra:g} s",
              f"  passive deviation from the plan: {replay.deviation:.3e} "
-             f"({report['replay_status']})",
-             f"  residual vibration: energy {replay.residual_energy:.3e} J at the stop"]
+             f"({report['replay_status']}"
+             + (f": {', '.join(report['failed_checks'])} fail" if report["failed_checks"] else "")
+             + ")",
+             "  residual vibration: " + ("none (a free base under gravity has no equilibrium)"
+                                         if replay.residual_energy is None else
+                                         f"energy {replay.residual_energy:.3e} J at the stop")]
     if replay.residual_amplitude is not None and replay.residual_amplitude.size:
         lines.append("  amplitude while held still: " + ", ".join(
             f"{n} {a:.3e}" for n, a in zip(system.passive, replay.residual_amplitude,
@@ -173,11 +183,12 @@ def simulate(args) -> int:
         from planner.io.plots import plot_passive_energy, plot_replay
 
         plot_replay(plan, out / "simulate_replay.png")  # beside solve's own figures
-        if system.m:
+        if system.m and replay.p_equilibrium is not None:
             plot_passive_energy(plan, out / "simulate_passive_energy.png")
     lines.append(f"  wrote {written}")
     print("\n".join(lines))
-    return EXIT_OK if report["replay_status"] == "consistent" else EXIT_UNVERIFIED
+    planned_ok = report["planned_status"] in ("optimal", "acceptable")
+    return EXIT_OK if planned_ok and report["replay_status"] == "consistent" else EXIT_UNVERIFIED
 
 
 def _control(args, plan, path) -> int:

@@ -102,6 +102,9 @@ def _simulate(sub) -> None:
     simulate.add_argument("--torque-driven", action="store_true",
                           help="also replay open loop: pin.aba driven by the planned torques")
     simulate.add_argument("--out", help="output directory (default: the solution's)")
+    simulate.add_argument("--set", action="append", metavar="model.KEY=VALUE",
+                          help="replay on a changed model (any model key), e.g. "
+                               "--set model.base.stiffness=180: how robust the plan is")
     simulate.add_argument("--no-plots", action="store_true", help="skip the PNG figures")
     simulate.add_argument("--controller", choices=["rns-damping"],
                           help="closed-loop vibration suppression (32) for --extra seconds, "

@@ -38,26 +38,7 @@ def plot_plan(plan, out_dir: str | Path) -> list[Path]:
     out.mkdir(parents=True, exist_ok=True)
     system, replay = plan.system, plan.replay
     t = np.linspace(0.0, plan.duration, 400)
-    paths = []
-
-    rows = 2 if system.m else 1
-    fig, axes = plt.subplots(rows, 1, figsize=(8, 3.2 * rows), sharex=True, squeeze=False)
-    ax = axes[0, 0]
-    q = plan.sample("q", t)
-    for j, name in enumerate(system.active):
-        ax.plot(t, q[:, j], label=name)
-    ax.set_ylabel("active q")
-    ax.legend(fontsize=7, ncol=3)
-    ax.set_title(f"{system.name}: planned motion ({plan.status})")
-    if system.m:
-        ax = axes[1, 0]
-        p = plan.sample("p", t)
-        for j, name in enumerate(system.passive):
-            ax.plot(t, p[:, j], label=name)
-        ax.set_ylabel("passive p (plan)")
-        ax.legend(fontsize=7, ncol=3)
-    axes[-1, 0].set_xlabel("t [s]")
-    paths.append(finish(fig, out / "coordinates.png"))
+    paths = [_plot_coordinates(plan, t, out / "coordinates.png")]
 
     fig, ax = plt.subplots(figsize=(8, 3.2))
     tau = plan.sample("tau", t)
@@ -88,9 +69,33 @@ def plot_plan(plan, out_dir: str | Path) -> list[Path]:
         paths.append(finish(fig, out / "reaction.png"))
 
     if replay is not None and system.m:
-        paths.append(plot_passive_energy(plan, out / "passive_energy.png"))
+        if replay.p_equilibrium is not None:  # a free base under gravity has none
+            paths.append(plot_passive_energy(plan, out / "passive_energy.png"))
         paths.append(plot_replay(plan, out / "replay.png"))
     return paths
+
+
+def _plot_coordinates(plan, t: np.ndarray, path: Path) -> Path:
+    """The planned active and passive coordinates through the plan's interpolant."""
+    plt, system = pyplot(), plan.system
+    rows = 2 if system.m else 1
+    fig, axes = plt.subplots(rows, 1, figsize=(8, 3.2 * rows), sharex=True, squeeze=False)
+    ax = axes[0, 0]
+    q = plan.sample("q", t)
+    for j, name in enumerate(system.active):
+        ax.plot(t, q[:, j], label=name)
+    ax.set_ylabel("active q")
+    ax.legend(fontsize=7, ncol=3)
+    ax.set_title(f"{system.name}: planned motion ({plan.status})")
+    if system.m:
+        ax = axes[1, 0]
+        p = plan.sample("p", t)
+        for j, name in enumerate(system.passive):
+            ax.plot(t, p[:, j], label=name)
+        ax.set_ylabel("passive p (plan)")
+        ax.legend(fontsize=7, ncol=3)
+    axes[-1, 0].set_xlabel("t [s]")
+    return finish(fig, path)
 
 
 def passive_energy_trace(plan) -> tuple[np.ndarray, np.ndarray]:
@@ -215,7 +220,7 @@ def _plot_passive_comparison(comparison, out: Path) -> dict[str, Path]:
     fig, ax = plt.subplots(figsize=(8, 3.2))
     for key, motion in motions.items():
         hold = motion.replay.hold
-        if hold:
+        if "energy" in hold:
             ax.plot(hold["t"], _positive(hold["energy"]), label=motion.label, **STYLES[key])
     ax.set_yscale("log")
     ax.set_xlabel("t [s]")

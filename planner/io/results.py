@@ -18,7 +18,7 @@ from typing import Any
 
 import numpy as np
 
-from planner.case import case_from_dict
+from planner.case import apply_overrides, case_from_dict
 from planner.errors import InputError
 from planner.jsonio import dumps, to_jsonable
 from planner.model.urdf import build_system
@@ -78,7 +78,13 @@ def solution_dict(plan: Plan, out_dir: Path) -> dict[str, Any]:
         "passive_coordinates": system.passive,
         "units": system.units(),
         "transcription": {"method": plan.transcription.name,
-                          "intervals": plan.transcription.intervals},
+                          "intervals": plan.transcription.intervals,
+                          "requested": plan.refinement.get("requested",
+                                                           plan.problem.settings.requested),
+                          "mesh": plan.transcription.mesh,
+                          "refinements": plan.refinement.get("refinements", 0),
+                          "ended": plan.refinement.get("reason")},
+        "verification": {name: check.as_dict() for name, check in plan.verification.items()},
         "warm_start": {k: v for k, v in plan.warm_start.items() if k != "time_s"},
         "duration": plan.duration,
         "t": plan.trajectory.t,
@@ -157,14 +163,20 @@ def read_solution(path: str | Path) -> dict[str, Any]:
     return data
 
 
-def read_plan(path: str | Path) -> Plan:
+def read_plan(path: str | Path, model_overrides: list[str] | None = None) -> Plan:
     """A ``Plan`` rebuilt from a solution.json: the case is re-validated and its system rebuilt
-    from the URDF next to the solution (refused when the URDF's sha256 changed)."""
+    from the URDF next to the solution (refused when the URDF's sha256 changed);
+    ``model_overrides`` (``model.key=value``) change the model the plan is replayed on."""
     path = Path(path)
     data = read_solution(path)
     case_data = dict(data["case"])
     case_data.pop("source", None)
     case_data["model"] = {k: v for k, v in case_data["model"].items() if k != "urdf_sha256"}
+    for assignment in model_overrides or []:
+        if not assignment.strip().startswith("model."):
+            raise InputError(f"'{assignment}': simulate changes model keys only",
+                             field="--set")
+    case_data = apply_overrides(case_data, model_overrides or [], str(path))
     case = case_from_dict(case_data, source=path)
     system = build_system(case)
     expected = data["case"]["model"].get("urdf_sha256")
@@ -173,8 +185,13 @@ def read_plan(path: str | Path) -> Plan:
                          file=str(path), field="case.model.urdf")
     problem = build_problem(case, system)
     spec = data["transcription"]
-    transcription = make_transcription(spec["method"], int(spec["intervals"]))
+    transcription = make_transcription(spec["method"], int(spec["intervals"]),
+                                       spec.get("mesh"))
     m, n = system.m, system.n
+    if len(data.get("passive_coordinates", [None] * m)) != m or \
+            len(data.get("active_joints", [None] * n)) != n:
+        raise InputError("the changed model has other coordinates than the plan's",
+                         file=str(path), field="--set")
 
     def rows(key, width):
         return np.asarray(data[key], dtype=float).reshape(-1, width)
@@ -198,7 +215,10 @@ def read_plan(path: str | Path) -> Plan:
                 trajectory=trajectory, tau=tau, objective=data.get("objective", {}),
                 warm_start=data.get("warm_start", {}), solver_stats=data.get("solver", {}),
                 p_equilibrium=None if p_eq is None else np.asarray(p_eq, float),
-                metrics=data.get("metrics", {}), attempts=data.get("attempts", []), case=case)
+                metrics=data.get("metrics", {}), attempts=data.get("attempts", []), case=case,
+                refinement={"requested": spec.get("requested", spec["intervals"]),
+                            "refinements": spec.get("refinements", 0),
+                            "reason": spec.get("ended")})
 
 
 def write_json(path: str | Path, report: Any) -> Path:

@@ -101,3 +101,17 @@ def static_equilibrium(system: PartitionedSystem, q: np.ndarray, p0: np.ndarray 
         if np.abs(step).max() < 1e-13 * (1 + np.abs(p).max()):
             break
     return p
+
+
+def is_minimum(system: PartitionedSystem, p: np.ndarray, q: np.ndarray) -> bool:
+    """Whether the potential (springs and gravity, arm locked at q) has a minimum at p: its
+    Hessian K + dg_p/dp positive semi-definite (a free coordinate's zero curvature allowed)."""
+    if not system.m:
+        return True
+    model, data = system.model, system.model.createData()
+    P = system.passive_index
+    dg = pin.computeGeneralizedGravityDerivatives(model, data, system.full_configuration(p, q))
+    hessian = system.stiffness + dg[np.ix_(P, P)]
+    hessian = 0.5 * (hessian + hessian.T)
+    scale = max(1.0, float(np.abs(hessian).max()))
+    return bool(np.linalg.eigvalsh(hessian).min() >= -1e-9 * scale)

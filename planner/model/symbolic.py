@@ -149,3 +149,20 @@ class EquationsOfMotion(PerSystem):
         T = 0.5 * (ca.bilin(H_p, self.pd, self.pd) + 2 * ca.bilin(H_pq, self.pd, self.qd)
                    + ca.bilin(H_q, self.qd, self.qd))
         return self._function("kinetic_energy", ["p", "q", "pd", "qd"], {"T": T})
+
+
+def base_rotation(system: PartitionedSystem, p) -> ca.SX:
+    """R = Rz(yaw) Ry(pitch) Rx(roll) of (symbolic) base coordinates, absent dofs at zero."""
+    def axis(name: str, angle) -> ca.SX:
+        c, s = ca.cos(angle), ca.sin(angle)
+        if name == "yaw":
+            return ca.vertcat(ca.horzcat(c, -s, 0), ca.horzcat(s, c, 0), ca.horzcat(0, 0, 1))
+        if name == "pitch":
+            return ca.vertcat(ca.horzcat(c, 0, s), ca.horzcat(0, 1, 0), ca.horzcat(-s, 0, c))
+        return ca.vertcat(ca.horzcat(1, 0, 0), ca.horzcat(0, c, -s), ca.horzcat(0, s, c))
+
+    R = ca.SX.eye(3)
+    for dof in ("yaw", "pitch", "roll"):
+        if dof in system.base_rotation_dofs:
+            R = ca.mtimes(R, axis(dof, p[system.passive_position(f"base_{dof}")]))
+    return R

@@ -19,6 +19,29 @@ from typing import ClassVar, Self
 import numpy as np
 import pinocchio as pin
 
+SINGULAR_COS = 1e-3  # |cos pitch| below this: the ZYX Euler base coordinates are singular
+PITCH_BOUND = np.radians(80.0)  # plans keep |pitch| below this where the singularity exists
+
+
+def _rz(a: float) -> np.ndarray:
+    c, s = np.cos(a), np.sin(a)
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
+def _ry(a: float) -> np.ndarray:
+    c, s = np.cos(a), np.sin(a)
+    return np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
+
+
+def _rx(a: float) -> np.ndarray:
+    c, s = np.cos(a), np.sin(a)
+    return np.array([[1.0, 0.0, 0.0], [0.0, c, -s], [0.0, s, c]])
+
+
+def geodesic_angle(R0: np.ndarray, R1: np.ndarray) -> float:
+    """The rotation angle between two attitudes, in [0, pi]."""
+    return float(np.arccos(np.clip(0.5 * (np.trace(R0.T @ R1) - 1.0), -1.0, 1.0)))
+
 
 @dataclass(frozen=True, eq=False)
 class PartitionedSystem:
@@ -94,6 +117,27 @@ class PartitionedSystem:
     def has_potential(self) -> bool:
         """Whether the passive coordinates have a potential (springs or gravity)."""
         return bool(np.any(self.stiffness)) or self.gravity_acts
+
+    @property
+    def euler_singular_dofs(self) -> bool:
+        """Whether the base has yaw, pitch and roll: singular at pitch = +-90 deg."""
+        return set(self.base_rotation_dofs) == {"yaw", "pitch", "roll"}
+
+    def attitude_singularity(self, p) -> float | None:
+        """|cos pitch| of a passive state where it is below ``SINGULAR_COS`` (yaw and roll rates
+        align: H_p is singular and the attitude quantities undefined), else None."""
+        if not self.euler_singular_dofs:
+            return None
+        value = abs(float(np.cos(np.asarray(p, dtype=float)[self.passive_position("base_pitch")])))
+        return value if value < SINGULAR_COS else None
+
+    def base_rotation(self, p) -> np.ndarray:
+        """R = Rz(yaw) Ry(pitch) Rx(roll) of the base coordinates (absent dofs at zero)."""
+        angles = {d: 0.0 for d in ("yaw", "pitch", "roll")}
+        p = np.asarray(p, dtype=float)
+        for dof in self.base_rotation_dofs:
+            angles[dof] = float(p[self.passive_position(f"base_{dof}")])
+        return _rz(angles["yaw"]) @ _ry(angles["pitch"]) @ _rx(angles["roll"])
 
     def conserved_momentum(self) -> list[tuple[int, int]]:
         """Components of the momentum h = [linear; angular about the COM] (world axes) that a free

@@ -28,6 +28,7 @@ from typing import Any, ClassVar
 import casadi as ca
 import numpy as np
 
+from planner.model.symbolic import base_rotation
 from planner.ocp.points import PointFunctions
 from planner.ocp.problem import PlanningProblem
 
@@ -43,12 +44,16 @@ class Running:
     wrench: ca.MX | None
     passive_rates: ca.MX
     time_order: list[int]
+    spacing: np.ndarray | None = None  # fractions of T between points in time order (uneven)
+    active_acc: ca.MX | None = None  # knot accelerations of the active coordinates
+    steps: object = None  # h: scalar (uniform mesh) or a row of per-interval steps
 
 
 @dataclass
 class Terminal:
     """What a terminal term is a function of: the final knot and the equilibrium about which
-    the residual energy is measured (``p_eq``, zero without gravity), the start attitude."""
+    the residual energy is measured (``p_eq``, zero without gravity), the start attitude (R_0,
+    3 x 3)."""
 
     p: ca.SX
     q: ca.SX
@@ -101,7 +106,8 @@ class BaseReaction(Term):
 
     def on_replay(self, problem, replay) -> float:
         w, fine = self.weights(problem), replay.fine
-        wrench = fine["wrench"]
+        wrench = fine["wrench"] if problem.wrench_mode is True else \
+            fine["wrench"] - fine["static_wrench"]
         return float(np.trapezoid(w[0] * np.sum(wrench[:, :3] ** 2, axis=1)
                                   + w[1] * np.sum(wrench[:, 3:] ** 2, axis=1), fine["t"]))
 
@@ -140,14 +146,38 @@ class Smoothness(Term):
     name = "smoothness"
 
     def nlp(self, at: Running, w):
-        dt = at.T / (at.tau.shape[1] - 1)
-        return w * ca.sumsqr(ca.diff(at.tau[:, at.time_order], 1, 1)) / dt
+        rates = ca.diff(at.tau[:, at.time_order], 1, 1)
+        if at.spacing is None:  # uniform: one step
+            return w * ca.sumsqr(rates) / (at.T / (at.tau.shape[1] - 1))
+        return w * ca.mtimes(ca.sum1(rates**2), ca.DM(1.0 / at.spacing)) / at.T
 
     def on_replay(self, problem, replay) -> float:
         fine = replay.fine
         rate = np.diff(fine["tau"], axis=0) / np.diff(fine["t"])[:, None]
         return float(problem.weights.smoothness
                      * np.sum(np.sum(rate**2, axis=1) * np.diff(fine["t"])))
+
+
+class Jerk(Term):
+    """The integral of the squared jerk of the active motion. Its acceleration is linear
+    between knots (the midpoint acceleration is the knot mean), so the jerk is
+    (a_{k+1} - a_k) / h_k on interval k and the integral sum_k |a_{k+1} - a_k|^2 / h_k. A small
+    default weight resolves knot accelerations that neither the cost nor the passive dynamics
+    see (a light wrist on a heavy boom)."""
+
+    name = "jerk"
+
+    def nlp(self, at: Running, w):
+        change = ca.diff(at.active_acc, 1, 1)
+        if not isinstance(at.steps, (ca.MX, ca.SX)) or at.steps.shape[1] == 1:
+            return w * ca.sumsqr(change) / at.steps
+        return w * ca.mtimes(ca.sum1(change**2), 1.0 / at.steps.T)
+
+    def on_replay(self, problem, replay) -> float:
+        fine = replay.fine
+        dt = np.diff(fine["t"])
+        rate = np.diff(fine["qdd"], axis=0) / dt[:, None]
+        return float(problem.weights.jerk * np.sum(np.sum(rate**2, axis=1) * dt))
 
 
 class Time(Term):
@@ -161,17 +191,21 @@ class Time(Term):
 
 
 class BaseAttitude(Term):
+    """3 - tr(R_0^T R_T): smooth, ~ theta^2 for a small rotation theta between the base's start
+    and end attitudes (an arccos would have no gradient at zero), free of the Euler angles'
+    wrap-around."""
+
     name = "base_attitude"
     running = False
 
     def nlp(self, at: Terminal, w):
-        rows = self.problem.system.base_rotation_rows
-        return w * ca.sumsqr(at.p[rows] - at.attitude_start)
+        R_T = base_rotation(self.problem.system, at.p)
+        return w * (3.0 - ca.trace(ca.mtimes(at.attitude_start.T, R_T)))
 
     def on_replay(self, problem, replay) -> float:
-        rows = problem.system.base_rotation_rows
-        return float(problem.weights.base_attitude * np.sum(
-            (replay.fine["p"][-1, rows] - problem.p_start[rows]) ** 2))
+        system = problem.system
+        R_0, R_T = system.base_rotation(problem.p_start), system.base_rotation(replay.fine["p"][-1])
+        return float(problem.weights.base_attitude * (3.0 - np.trace(R_0.T @ R_T)))
 
 
 class ResidualVibration(Term):
@@ -186,8 +220,8 @@ class ResidualVibration(Term):
         return float(problem.weights.residual_vibration * replay.residual_energy)
 
 
-TERM_TYPES: tuple[type[Term], ...] = (BaseReaction, BaseMotion, Effort, Smoothness, Time,
-                                      BaseAttitude, ResidualVibration)
+TERM_TYPES: tuple[type[Term], ...] = (BaseReaction, BaseMotion, Effort, Smoothness, Jerk,
+                                      Time, BaseAttitude, ResidualVibration)
 
 
 class CostSum:

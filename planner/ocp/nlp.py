@@ -119,7 +119,7 @@ class Parameters:
             blocks.append(("T", 1))
         blocks += [(term.name, term.size) for term in objective.terms]
         if "base_attitude" in objective.names:
-            blocks.append(("attitude_start", len(problem.system.base_rotation_rows)))
+            blocks.append(("attitude_start", 9))  # R_0, column-major
         goal = problem.task_goal
         if goal is not None and goal.position is not None:
             blocks.append(("goal_position", 3))
@@ -148,7 +148,8 @@ class Parameters:
         for term in self.costs.terms:
             out[self.slices[term.name]] = term.weights(problem)
         if "attitude_start" in self.slices:
-            out[self.slices["attitude_start"]] = problem.p_start[problem.system.base_rotation_rows]
+            R_0 = problem.system.base_rotation(problem.p_start)
+            out[self.slices["attitude_start"]] = R_0.reshape(-1, order="F")
         if "goal_position" in self.slices:
             out[self.slices["goal_position"]] = problem.task_goal.position
         if "goal_rotation" in self.slices:
@@ -166,8 +167,8 @@ class CollocationNLP:
         start = time.perf_counter()
         settings = problem.settings
         self.problem, self.system = problem, problem.system
-        self.transcription = transcription or make_transcription(settings.method,
-                                                                 settings.intervals)
+        self.transcription = transcription or make_transcription(
+            settings.method, settings.intervals, settings.mesh)
         self.derivatives = "casadi" if problem.free_time else \
             (derivatives or settings.derivatives)
         self.compile = settings.compile if compile is None else compile
@@ -204,6 +205,9 @@ class CollocationNLP:
         T = b["T"] if self.problem.free_time else self.parameters.of(par, "T")
         defects, momentum_rows = self._momentum_rows(self._collocation(b, T, midpoints),
                                                      b["X"], conserve_momentum)
+        limit_rows = self._limit_rows(b["X"], self.transcription.steps(T))
+        self.n_defects = defects.shape[0]
+        self._linear = ca.vertcat(defects, limit_rows)  # linear in w
         point_rows = self._point_rows(b)
         quadratic, terms = self._running_cost(b, T)
         u, end = self._terminal(b)
@@ -213,10 +217,10 @@ class CollocationNLP:
         self.term_names = list(terms)
         self._terms = ca.Function("terms", [self.w, par], list(terms.values()))
         self.f = quadratic + f_T
-        self.g = ca.vertcat(defects, *momentum_rows, ca.vec(point_rows), g_T)
-        self.n_defects = defects.shape[0]  # the linear ones
+        self.g = ca.vertcat(self._linear, *momentum_rows, ca.vec(point_rows), g_T)
+        self.n_linear = self._linear.shape[0]  # defects, then the interpolant's limit rows
         self.n_momentum = len(self.conserved) * self.transcription.intervals
-        self.first_point_row = self.n_defects + self.n_momentum
+        self.first_point_row = self.n_linear + self.n_momentum
         self.terminal = end
         self._tau_fn = ca.Function("tau", [self.w], [b["tau"]])
         self.scale = self.parameters.of(par, "scale")
@@ -237,7 +241,7 @@ class CollocationNLP:
         nv, m = self.layout.nv, self.system.m
         transcription = self.transcription
         X = b["X"]
-        h = T / transcription.intervals
+        h = transcription.steps(T)
         pos, vel, acc = X[:nv, :], X[nv:2 * nv, :], X[2 * nv:, :]
         ends = (pos[:, :-1], vel[:, :-1], acc[:, :-1], pos[:, 1:], vel[:, 1:], acc[:, 1:])
         A_mid, points, links = None, X, []
@@ -271,13 +275,53 @@ class CollocationNLP:
             vel_defect = vel_defect[[i for i in range(self.layout.nv) if i not in replaced], :]
             momentum = PointFunctions.of(self.system).momentum(self.conserved)
             rows = [ca.vec(dv.mapped(momentum, self.transcription.intervals)(X[:, 1:]))]
-        self._defects = ca.vertcat(ca.vec(ca.vertcat(pos_defect, vel_defect)),
-                                   *[ca.vec(link) for link in links])
-        return self._defects, rows
+        defects = ca.vertcat(ca.vec(ca.vertcat(pos_defect, vel_defect)),
+                             *[ca.vec(link) for link in links])
+        return defects, rows
+
+    def _limit_rows(self, X, h) -> ca.MX:
+        """The active joints' position and velocity limits along the interpolant between the
+        knots (the knots themselves are bounds on their variables): bounds on the interior
+        Bernstein coefficients of each interval's position and velocity polynomials, which
+        contain the polynomial (``Transcription.bernstein``). Rows for joints with a finite
+        limit only, joint fastest, then interval, then coefficient."""
+        nv, m = self.layout.nv, self.system.m
+        positions, velocities = self.transcription.bernstein(
+            X[m:nv, :-1], X[nv + m:2 * nv, :-1], X[2 * nv + m:, :-1], X[2 * nv + m:, 1:], h)
+        problem, rows = self.problem, []
+        self._limited = {
+            "position": np.flatnonzero(np.isfinite(problem.position_lower)
+                                       | np.isfinite(problem.position_upper)),
+            "velocity": np.flatnonzero(np.isfinite(problem.velocity_limit))}
+        self._limit_counts = {}
+        for kind, coefficients in (("position", positions), ("velocity", velocities)):
+            joints = self._limited[kind].tolist()
+            blocks = [ca.vec(B[joints, :]) for B in coefficients] if joints else []
+            self._limit_counts[kind] = len(coefficients) if joints else 0
+            rows += blocks
+        return ca.vertcat(*rows) if rows else ca.MX(0, 1)
+
+    def _limit_bounds(self, problem: PlanningProblem) -> tuple[np.ndarray, np.ndarray]:
+        """Bounds of the limit rows for ``problem`` (same joints as at build)."""
+        N = self.transcription.intervals
+        lower, upper = [], []
+        for kind in ("position", "velocity"):
+            joints = self._limited[kind]
+            if kind == "position":
+                lo, hi = problem.position_lower[joints], problem.position_upper[joints]
+            else:
+                hi = problem.velocity_limit[joints]
+                lo = -hi
+            for _ in range(self._limit_counts[kind]):
+                lower.append(np.tile(lo, N))
+                upper.append(np.tile(hi, N))
+        if not lower:
+            return np.zeros(0), np.zeros(0)
+        return np.concatenate(lower), np.concatenate(upper)
 
     def _point_rows(self, b: dict) -> ca.MX:
         """[tau_p - F_p; tau_q - tau_j; wrench - wrench_j] at every point (columns)."""
-        lift_wrench = self.layout.n_wrench > 0
+        lift_wrench = self.layout.n_wrench > 0 and self.problem.wrench_mode
         constraint = PointFunctions.of(self.system).constraint(lift_wrench)
         outputs = dv.mapped(constraint, self.transcription.points)(self._points)
         lifted = [outputs[1] - b["tau"]]
@@ -293,7 +337,10 @@ class CollocationNLP:
         at = costs.Running(T=T, quadrature=ca.DM(self.transcription.quadrature()),
                            tau=b["tau"], wrench=b["wrench"],
                            passive_rates=self._points[nv:nv + m, :],
-                           time_order=list(self.transcription.time_order()))
+                           time_order=list(self.transcription.time_order()),
+                           spacing=None if self.transcription.uniform else
+                           self.transcription.point_spacing(),
+                           active_acc=b["X"][2 * nv + m:, :], steps=self.transcription.steps(T))
         par = self.parameters.mx
         terms = {term.name: term.nlp(at, self.parameters.of(par, term.name))
                  for term in self.costs.running}
@@ -309,8 +356,9 @@ class CollocationNLP:
         us, ps = ca.SX.sym("u", u.shape[0]), self.parameters.sx
         p_N, q_N, pd_N = us[:m], us[m:nv], us[nv:nv + m]
         p_eq = us[2 * nv:] if self.uses_equilibrium else None
+        R_0 = self.parameters.of(ps, "attitude_start")
         at = costs.Terminal(p=p_N, q=q_N, pd=pd_N, p_eq=ca.SX.zeros(m) if p_eq is None else p_eq,
-                            attitude_start=self.parameters.of(ps, "attitude_start"))
+                            attitude_start=None if R_0 is None else ca.reshape(R_0, 3, 3))
         terms = {term.name: term.nlp(at, self.parameters.of(ps, term.name))
                  for term in self.costs.terminal}
         rotation = self.parameters.of(ps, "goal_rotation")
@@ -372,15 +420,15 @@ class CollocationNLP:
         nw, K = layout.size, self.transcription.points
         ws, ps = ca.SX.sym("w", nw), self.parameters.sx
         as_sx = ca.Function("as_sx", [w, par], [ca.vec(self._points), quadratic, u,
-                                                self._defects]).expand()
+                                                self._linear]).expand()
         Z_s, quad_s, u_s, defects_s = as_sx(ws, ps)
         A = dv.PolynomialRows.affine(ca.jacobian(Z_s, ws), ps, self.parameters.index("T"))
-        D = ca.Function("D", [ps], [ca.jacobian(defects_s, ws)])  # defects = D w
+        D = ca.Function("D", [ps], [ca.jacobian(defects_s, ws)])  # linear rows = D w
         Q = ca.Function("Q", [ps], [ca.triu(ca.hessian(quad_s, ws)[0])])
         U = ca.Function("U", [ws], [ca.jacobian(u_s, ws)])(np.zeros(nw))  # u = U w
         z_size = 3 * layout.nv
         T = self.parameters.of(par, "T")
-        lift_wrench = layout.n_wrench > 0
+        lift_wrench = layout.n_wrench > 0 and self.problem.wrench_mode
         pf = PointFunctions.of(self.system)
         functions = [pf.point_jacobian(lift_wrench), pf.point_hessian(lift_wrench)]
         if self.conserved:
@@ -397,7 +445,7 @@ class CollocationNLP:
         jac, hess, lam_f, lam_g = self._point_derivatives(A, compiled, work, Zm, T)
         weight_f = lam_f * self.scale  # the objective's weight in the Lagrangian
         jac_T, hess_T = self._terminal_derivatives(u, U, weight_f, lam_g)
-        jac = jac + ca.vertcat(D(par), ca.MX(self.g.shape[0] - self.n_defects - jac_T.shape[0],
+        jac = jac + ca.vertcat(D(par), ca.MX(self.g.shape[0] - self.n_linear - jac_T.shape[0],
                                              nw), jac_T)
         hess = hess + weight_f * Q(par) + hess_T
         if self.conserved:
@@ -452,9 +500,9 @@ class CollocationNLP:
         Z_knots = Zm[:, 1:N + 1]
         ng = self.g.shape[0]
         S_Jh, Jh_global = dv.jacobian_scatter(A_knots, z_size, jac_h.sparsity_out(0),
-                                              self.n_defects + np.arange(N) * n_c, N, ng)
+                                              self.n_linear + np.arange(N) * n_c, N, ng)
         J_h = dv.nonzeros(dv.mapped(jac_h, N, work[0])(Z_knots))
-        lam_h = ca.reshape(lam_g[self.n_defects:self.first_point_row], n_c, N)
+        lam_h = ca.reshape(lam_g[self.n_linear:self.first_point_row], n_c, N)
         S_Hh, Hh_global = dv.hessian_scatter(A_knots, z_size, hess_h.sparsity_out(0), N)
         H_h = dv.nonzeros(dv.mapped(hess_h, N, work[1])(Z_knots, lam_h))
         return (dv.scattered(S_Jh, Jh_global, J_h, None),
@@ -525,11 +573,14 @@ class CollocationNLP:
     def constraint_bounds(self, problem: PlanningProblem) -> tuple[np.ndarray, np.ndarray]:
         n_eq = self.first_point_row + self.rows_per_point * self.transcription.points
         lo_T, hi_T = self.terminal["rows"].bounds(problem)
-        equal = np.zeros(n_eq)
+        lower, upper = np.zeros(n_eq), np.zeros(n_eq)
+        lower[self.n_defects:self.n_linear], upper[self.n_defects:self.n_linear] = \
+            self._limit_bounds(problem)
         if self.conserved:  # h_c(z_k) = h_c(z_0), the momentum of the start state
-            equal[self.n_defects:self.first_point_row] = np.tile(self.start_momentum(problem),
-                                                                  self.transcription.intervals)
-        return (np.concatenate([equal, lo_T]), np.concatenate([equal, hi_T]))
+            momentum = np.tile(self.start_momentum(problem), self.transcription.intervals)
+            lower[self.n_linear:self.first_point_row] = momentum
+            upper[self.n_linear:self.first_point_row] = momentum
+        return (np.concatenate([lower, lo_T]), np.concatenate([upper, hi_T]))
 
     def start_momentum(self, problem: PlanningProblem | None = None) -> np.ndarray:
         """The conserved momentum components at t = 0 (the start state, joints at rest)."""
@@ -584,7 +635,7 @@ class CollocationNLP:
         X = np.vstack([traj.pos.T, traj.vel.T, traj.acc.T])
         M = 0.0
         if traj.mid_acc is not None:
-            h = traj.t[1] - traj.t[0]
+            h = self.transcription.steps(T)
             ends = (traj.pos[:-1], traj.vel[:-1], traj.acc[:-1], traj.pos[1:], traj.vel[1:],
                     traj.acc[1:])
             pos_c, vel_c = self.transcription.midpoint_state(*ends, h)
@@ -601,7 +652,7 @@ class CollocationNLP:
         b = self.layout.split(np.asarray(w, dtype=float))
         X, nv, m = b["X"], self.layout.nv, self.system.m
         T = float(b["T"][0, 0]) if b["T"] is not None else problem.duration
-        t = np.linspace(0.0, T, self.layout.knots)
+        t = self.transcription.knot_times(T)
         acc = X[2 * nv:].T
         mid_acc = None
         if self.transcription.has_midpoints:

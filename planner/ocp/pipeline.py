@@ -13,6 +13,7 @@ sweeps) goes through ``solve_once``.
 
 from __future__ import annotations
 
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
@@ -23,13 +24,12 @@ from planner.case import Case, format_validation_error, load_case
 from planner.errors import InputError
 from planner.model.system import PartitionedSystem
 from planner.model.urdf import build_system
+from planner.ocp.mesh import MAX_INTERVALS, MAX_REFINEMENTS, refined_mesh
 from planner.ocp.nlp import CollocationNLP
 from planner.ocp.plan import Plan, make_plan, verify
 from planner.ocp.problem import PlanningProblem, build_problem
 from planner.ocp.warm_start import KINDS, initial_guess
 from planner.replay.simulate import Replay
-
-REFINEMENTS = 3  # solve(refine=True): up to three doublings of the grid
 
 
 def solve_once(nlp: CollocationNLP, problem: PlanningProblem, warm_start, *, quiet: bool = True,
@@ -39,7 +39,7 @@ def solve_once(nlp: CollocationNLP, problem: PlanningProblem, warm_start, *, qui
     raw = nlp.solve(guess.pop("w"), problem, quiet=quiet)
     plan = make_plan(nlp, raw, guess, problem)
     plan.case = case
-    return verify(plan, extra=extra)
+    return verify(plan, extra=extra, cache=cache)
 
 
 class Problem:
@@ -50,15 +50,25 @@ class Problem:
     ``conserve_momentum``, extra ``ipopt`` options), for ablations."""
 
     def __init__(self, case: Case, *, system: PartitionedSystem | None = None,
-                 quiet: bool = True, cache: dict | None = None, **nlp_options: Any) -> None:
+                 quiet: bool = True, cache: dict | None = None,
+                 mesh: np.ndarray | None = None, **nlp_options: Any) -> None:
         self.case = case
         self.system = system or build_system(case)
-        self.problem = build_problem(case, self.system)
+        self.mesh = None if mesh is None else tuple(float(x) for x in mesh)
+        self.problem = self._resolve(case)
         self.quiet = quiet
         self.build_count = 0
         self._nlp_options = nlp_options
         self._cache = {} if cache is None else cache  # reactionless paths, by task
         self.nlp = self._build()
+
+    def _resolve(self, case: Case) -> PlanningProblem:
+        """The case resolved against the system, on this problem's mesh."""
+        problem = build_problem(case, self.system)
+        if self.mesh is None:
+            return problem
+        settings = replace(problem.settings, intervals=len(self.mesh) - 1, mesh=self.mesh)
+        return replace(problem, settings=settings)
 
     def _build(self) -> CollocationNLP:
         nlp = CollocationNLP(self.problem, quiet=self.quiet, **self._nlp_options)
@@ -80,7 +90,7 @@ class Problem:
         ``warm_start``: ``reactionless``, ``linear``, ``none`` or a ``Plan``."""
         case = self.changed(start=start, goal=goal, duration=duration, objective=objective,
                             warm_start=None if isinstance(warm_start, Plan) else warm_start)
-        problem = self.problem if case is self.case else build_problem(case, self.system)
+        problem = self.problem if case is self.case else self._resolve(case)
         self.nlp.check(problem)
         spec = warm_start if isinstance(warm_start, Plan) else problem.settings.warm_start
         return solve_once(self.nlp, problem, spec, quiet=quiet, extra=extra, cache=self._cache,
@@ -114,13 +124,11 @@ class Problem:
                                  field=f"{section}.{field}" if field else key) from None
         return case
 
-    def refined(self, intervals: int) -> Problem:
-        """The same case on another grid: a new build (the system and its per-system functions,
-        and the warm-start cache, are shared)."""
-        case = self.case.model_copy(deep=True)
-        case.transcription.intervals = intervals
-        return Problem(case, system=self.system, quiet=self.quiet, cache=self._cache,
-                       **self._nlp_options)
+    def remeshed(self, mesh: np.ndarray) -> Problem:
+        """The same case on another mesh (interval boundaries in [0, 1]): a new build (the
+        system and its per-system functions, and the warm-start cache, are shared)."""
+        return Problem(self.case, system=self.system, quiet=self.quiet, cache=self._cache,
+                       mesh=mesh, **self._nlp_options)
 
 
 def _plain(value):
@@ -139,21 +147,39 @@ def build(case: Case | str | Path, **nlp_options: Any) -> Problem:
 
 def solve(case: Case | str | Path, *, refine: bool = False, quiet: bool = False,
           extra: float = 3.0) -> Plan:
-    """Plan the case's motion: build, warm start, IPOPT, replay; with ``refine``, build again on
-    doubled grids (up to three times) while the replay contradicts the plan."""
+    """Plan the case's motion: build, warm start, IPOPT, replay. With ``intervals: auto`` (the
+    default) or ``refine``, while the replay fails a check, build again on a mesh refined where
+    the error is (``planner.ocp.mesh``), warm-started by the last plan: up to
+    ``MAX_REFINEMENTS`` refinements or ``MAX_INTERVALS`` intervals."""
     problem = Problem(case if isinstance(case, Case) else load_case(case), quiet=quiet)
-    attempts = []
-    for attempt in range(REFINEMENTS + 1 if refine else 1):
-        if attempt:
-            problem = problem.refined(problem.transcription.intervals * 2)
-        plan = problem.solve(quiet=quiet, extra=extra)
-        attempts.append({"intervals": plan.transcription.intervals, "status": plan.status,
-                         "replay_deviation": plan.metrics["replay_deviation"],
-                         "iterations": plan.iterations})
-        plan.attempts = list(attempts)
-        if plan.status != "unverified":
-            break
+    plan = problem.solve(quiet=quiet, extra=extra)
+    attempts = [_attempt(plan)]
+    reason = "verified" if plan.verified else plan.status
+    if refine or problem.problem.settings.auto:
+        while plan.status == "unverified":
+            if len(attempts) > MAX_REFINEMENTS:
+                reason = f"still unverified after {MAX_REFINEMENTS} refinements"
+                break
+            mesh = refined_mesh(plan)
+            if len(mesh) - 1 > MAX_INTERVALS:
+                reason = f"still unverified: the next mesh has more than {MAX_INTERVALS} " \
+                    "intervals"
+                break
+            problem = problem.remeshed(mesh)
+            plan = problem.solve(quiet=quiet, extra=extra, warm_start=plan)
+            attempts.append(_attempt(plan))
+            reason = "verified" if plan.verified else plan.status
+    plan.attempts = attempts
+    plan.refinement = {"requested": problem.problem.settings.requested,
+                       "refinements": len(attempts) - 1, "reason": reason}
     return plan
+
+
+def _attempt(plan: Plan) -> dict:
+    return {"intervals": plan.transcription.intervals, "status": plan.status,
+            "failed_checks": plan.failed_checks,
+            "replay_deviation": plan.metrics["replay_deviation"],
+            "iterations": plan.iterations}
 
 
 def simulate(plan: Plan, extra: float = 3.0) -> Replay:

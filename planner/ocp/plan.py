@@ -2,8 +2,8 @@
 
 A replay that contradicts the plan can never leave it ``optimal``: ``verify`` replays it
 (``planner.replay``, numeric Pinocchio and its own integrator, never the NLP) and downgrades
-the status to ``unverified`` when the passive motion differs by more than the problem's
-``replay_tolerance``.
+the status to ``unverified`` when any check of the gate fails (``planner.ocp.verification``:
+passive motion and rates, each objective term, the limits between knots, the torques).
 """
 
 from __future__ import annotations
@@ -16,6 +16,7 @@ import numpy as np
 
 from planner.ocp.problem import PlanningProblem, goal_error
 from planner.ocp.transcription import Transcription
+from planner.ocp.verification import Check, baseline_replay, verification
 from planner.replay.simulate import Replay, replay
 from planner.trajectory import Trajectory
 
@@ -49,6 +50,12 @@ class Plan:
     attempts: list[dict] = field(default_factory=list)
     replay_time_s: float = 0.0
     case: Any = None  # the case this plan solves (as validated), for its record
+    verification: dict[str, Check] = field(default_factory=dict)  # the gate's checks
+    refinement: dict = field(default_factory=dict)  # requested grid, refinements, why it ended
+
+    @property
+    def failed_checks(self) -> list[str]:
+        return [name for name, check in self.verification.items() if not check.ok]
 
     @property
     def system(self):
@@ -78,7 +85,7 @@ class Plan:
             return None
         tr, m = self.trajectory, self.system.m
         K = self.transcription.intervals + 1
-        h = tr.t[1] - tr.t[0]
+        h = self.transcription.steps(self.duration)
         ends = (tr.pos[:-1], tr.vel[:-1], tr.acc[:-1], tr.pos[1:], tr.vel[1:], tr.acc[1:])
         pos_c, vel_c = self.transcription.midpoint_state(*ends, h)
         return {"t": 0.5 * (tr.t[:-1] + tr.t[1:]), "q": pos_c[:, m:], "qd": vel_c[:, m:],
@@ -122,9 +129,9 @@ def make_plan(nlp, raw: dict, warm: dict, problem: PlanningProblem | None = None
                 warm_start=warm, solver_stats=solver_stats, p_equilibrium=p_eq)
 
 
-def verify(plan: Plan, extra: float = 3.0) -> Plan:
-    """Replay the plan and set its metrics and status (never ``optimal`` if the replay
-    deviates by more than the problem's ``replay_tolerance``)."""
+def verify(plan: Plan, extra: float = 3.0, cache: dict | None = None) -> Plan:
+    """Replay the plan, set its metrics, its checks (``verification``) and its status (never
+    ``optimal`` when a check fails); ``cache`` keeps the baseline replays by task."""
     problem = plan.problem
     m = problem.system.m
     mids = plan.midpoints()
@@ -137,6 +144,13 @@ def verify(plan: Plan, extra: float = 3.0) -> Plan:
     q_T = plan.knots("q")[-1]
     plan.metrics = result.metrics(problem.system, goal_error(problem, q_T, result.p[-1]
                                                              if m else np.zeros(0)))
-    if plan.status in VERIFIED and result.deviation > problem.settings.replay_tolerance:
+    q_goal = problem.q_goal if problem.q_goal is not None else q_T
+
+    def baseline():
+        return baseline_replay(plan, q_goal, extra, cache)
+
+    plan.verification = verification(plan, result, baseline)
+    plan.replay_time_s = time.perf_counter() - start
+    if plan.status in VERIFIED and plan.failed_checks:
         plan.status = "unverified"
     return plan

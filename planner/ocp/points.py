@@ -30,13 +30,18 @@ class PointFunctions(PerSystem):
         self.p, self.q, self.pd, self.qd, self.pdd, self.qdd = zs
         self._functions: dict = {}
 
-    def _outputs(self, lift: bool) -> list[ca.SX]:
+    def _outputs(self, lift: bool | str) -> list[ca.SX]:
+        """lift: False, True (the base wrench) or "dynamic" (minus its static part at rest)."""
         eq = EquationsOfMotion.of(self.system)
         args = (self.p, self.q, self.pd, self.qd, self.pdd, self.qdd)
         tau_p, tau_q = eq.inverse_dynamics(*args)
         outputs = [tau_p - eq.passive_force(self.p, self.pd), tau_q]
         if lift:
-            outputs.append(eq.base_wrench(*args))
+            wrench = eq.base_wrench(*args)
+            if lift == "dynamic":
+                zero_m, zero_n = ca.SX.zeros(self.system.m), ca.SX.zeros(self.system.n)
+                wrench = wrench - eq.base_wrench(self.p, self.q, zero_m, zero_n, zero_m, zero_n)
+            outputs.append(wrench)
         return outputs
 
     def constraint_rows(self, lift: bool) -> int:

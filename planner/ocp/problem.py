@@ -10,13 +10,14 @@ with the same structure are solved by the same NLP with other bounds and paramet
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
 import pinocchio as pin
 
 from planner.case import (
+    DEFAULT_INTERVALS,
     Case,
     Duration,
     OperationalGoal,
@@ -25,12 +26,12 @@ from planner.case import (
     resolve_coordinates,
 )
 from planner.errors import InputError
-from planner.model.numeric import static_equilibrium
-from planner.model.system import PartitionedSystem
+from planner.model.numeric import is_minimum, static_equilibrium
+from planner.model.system import PITCH_BOUND, PartitionedSystem
 
 ROTATION_COMPONENTS = ("roll", "pitch", "yaw")
 TERMS = ("base_reaction", "base_motion", "base_attitude", "residual_vibration", "effort",
-         "smoothness", "time")
+         "smoothness", "jerk", "time")
 
 
 @dataclass(frozen=True)
@@ -50,11 +51,13 @@ class Weights:
 
     reaction_force: float = 0.0
     reaction_moment: float = 0.0
+    reaction_static: bool = False  # base_reaction includes the static wrench (static: include)
     base_motion: np.ndarray = field(default_factory=lambda: np.zeros(0))  # per passive coord
     base_attitude: float = 0.0
     residual_vibration: float = 0.0
     effort: float = 0.0
     smoothness: float = 0.0
+    jerk: float = 0.0
     time: float = 0.0
 
     def active_terms(self) -> list[str]:
@@ -63,7 +66,8 @@ class Weights:
             terms.append("base_reaction")
         if np.any(self.base_motion):
             terms.append("base_motion")
-        for name in ("base_attitude", "residual_vibration", "effort", "smoothness", "time"):
+        for name in ("base_attitude", "residual_vibration", "effort", "smoothness", "jerk",
+                     "time"):
             if getattr(self, name):
                 terms.append(name)
         return terms
@@ -76,16 +80,25 @@ class Settings:
 
     method: str
     intervals: int
+    requested: int | str  # the case's transcription.intervals: a number or "auto"
+    mesh: tuple[float, ...] | None  # interval boundaries in [0, 1] (None: uniform)
     warm_start: WarmStart
     ipopt: dict[str, Any]
     replay_tolerance: float
     compile: bool | str
     derivatives: str
 
+    @property
+    def auto(self) -> bool:
+        return self.requested == "auto"
+
     @classmethod
     def of_case(cls, case: Case) -> Settings:
-        return cls(method=case.transcription.method, intervals=case.transcription.intervals,
-                   warm_start=case.warm_start.model_copy(), ipopt=dict(case.solver.ipopt),
+        requested = case.transcription.intervals
+        return cls(method=case.transcription.method,
+                   intervals=DEFAULT_INTERVALS if requested == "auto" else requested,
+                   requested=requested, mesh=None, warm_start=case.warm_start.model_copy(),
+                   ipopt=dict(case.solver.ipopt),
                    replay_tolerance=case.solver.replay_tolerance, compile=case.solver.compile,
                    derivatives=case.solver.derivatives)
 
@@ -128,6 +141,14 @@ class PlanningProblem:
     def gravity_acts(self) -> bool:
         return self.system.gravity_acts
 
+    @property
+    def wrench_mode(self) -> bool | str:
+        """What the NLP lifts as the base wrench: the whole wrench (True), or "dynamic", the
+        wrench minus its static part at rest (``base_reaction`` with ``static: exclude`` under
+        gravity; without gravity the two are the same)."""
+        dynamic = self.gravity_acts and not self.weights.reaction_static
+        return "dynamic" if dynamic else True
+
     def structure(self) -> dict[str, Any]:
         """What an NLP built for this problem depends on, by the case key that sets it."""
         goal = self.task_goal
@@ -135,12 +156,17 @@ class PlanningProblem:
             "model": id(self.system),
             "transcription.method": self.settings.method,
             "transcription.intervals": self.settings.intervals,
+            "transcription.mesh": self.settings.mesh,
             "task.duration": "free" if self.free_time else "fixed",
             "task.goal": "joint" if goal is None else
             ("operational", goal.position is not None, goal.rotation is not None,
              tuple(goal.position_rows), tuple(goal.rotation_rows)),
             "task.passive_goal": self.p_goal is not None,
             "task.rest": self.rest,
+            "objective.base_reaction.static": self.wrench_mode,
+            "limits.position": tuple(np.isfinite(self.position_lower)
+                                     | np.isfinite(self.position_upper)),
+            "limits.velocity": tuple(np.isfinite(self.velocity_limit)),
             **{f"objective.{term}": term in self.weights.active_terms() for term in TERMS},
         }
 
@@ -208,11 +234,49 @@ def build_problem(case: Case, system: PartitionedSystem) -> PlanningProblem:
     if weights.residual_vibration and system.gravity_acts and system.has_free_base:
         raise InputError("a free base under gravity has no equilibrium to vibrate about",
                          file=file, field="objective.residual_vibration")
-    return PlanningProblem(
+    problem = PlanningProblem(
         system=system, name=case.name or system.name, label=file,
         settings=Settings.of_case(case), q_start=q_start, q_goal=q_goal, task_goal=task_goal,
         p_start=p_start, pd_start=pd_start, p_goal=p_goal, duration=duration,
         duration_bounds=bounds, rest=task.rest, weights=weights, **limits)
+    if case.objective.jerk == "auto" and case.transcription.method == "hermite-simpson":
+        jerk = auto_jerk_weight(problem, goal_configuration(problem))
+        problem = replace(problem, weights=replace(weights, jerk=jerk))
+    return problem
+
+
+JERK_RATIO = 3e-10  # the auto jerk weight: what the quintic pays for its jerk, over its effort
+
+
+def auto_jerk_weight(problem: PlanningProblem, q_goal: np.ndarray) -> float:
+    """The default ``jerk`` weight: ``JERK_RATIO * E_B / K_B``, with E_B the effort term of the
+    quintic rest-to-rest motion to the goal (numeric inverse dynamics, passive coordinates held
+    at their start; the effort weight 1e-3 where effort is not weighted) and K_B its jerk
+    integral 720 |q_goal - q_start|^2 / T^5. A motion as smooth as the quintic pays 1e-8 of
+    that effort; one whose jerk integral is 10^6 times the quintic's (an impulsive optimum, a
+    light joint that neither cost nor dynamics sees) pays 1%: enough to resolve its
+    accelerations on the grid (measured in results/BENCHMARKS.md)."""
+    system, T = problem.system, problem.duration
+    distance = float(np.sum((q_goal - problem.q_start) ** 2))
+    if distance == 0.0:
+        return 0.0
+    t = np.linspace(0.0, T, 201)
+    s, sd, sdd = (t / T), np.full_like(t, 1.0 / T), np.zeros_like(t)
+    profile = (10 * s**3 - 15 * s**4 + 6 * s**5, (30 * s**2 - 60 * s**3 + 30 * s**4) * sd,
+               (60 * s - 180 * s**2 + 120 * s**3) * sd**2 + sdd)
+    step = q_goal - problem.q_start
+    model, data = system.model, system.model.createData()
+    zero = np.zeros(system.m)
+    effort = 0.0
+    torques = []
+    for i in range(len(t)):
+        q, qd, qdd = (problem.q_start + profile[0][i] * step, profile[1][i] * step,
+                      profile[2][i] * step)
+        tau = pin.rnea(model, data, system.full_configuration(problem.p_start, q),
+                       system.full_configuration(zero, qd), system.full_configuration(zero, qdd))
+        torques.append(np.sum(tau[system.active_index] ** 2))
+    effort = (problem.weights.effort or 1e-3) * float(np.trapezoid(torques, t))
+    return JERK_RATIO * effort / (720.0 * distance / T**5)
 
 
 def _check_plannable(case: Case, system: PartitionedSystem) -> None:
@@ -231,6 +295,10 @@ def _check_plannable(case: Case, system: PartitionedSystem) -> None:
         raise InputError("the attitude-only null space needs a free base with rotation dofs "
                          "and no other passive coordinates", file=file,
                          field="warm_start.null_space")
+    if isinstance(case.objective.jerk, float) and case.objective.jerk and \
+            case.transcription.method == "trapezoidal":
+        raise InputError("needs the hermite-simpson transcription (the trapezoidal interpolant's "
+                         "acceleration jumps at the knots)", file=file, field="objective.jerk")
     if task.rest == "acceleration" and case.transcription.method == "trapezoidal":
         raise InputError("rest: acceleration needs the hermite-simpson transcription (the "
                          "trapezoidal interpolant does not use the knot accelerations)",
@@ -245,6 +313,9 @@ def _limits(case: Case, system: PartitionedSystem) -> dict[str, np.ndarray]:
     unbounded = case.limits.position == "none"
     passive = [np.asarray(limit)[system.passive_index].copy()
                for limit in (system.model.lowerPositionLimit, system.model.upperPositionLimit)]
+    if system.euler_singular_dofs:  # stay clear of the Euler singularity at pitch = +-90 deg
+        pitch = system.passive_position("base_pitch")
+        passive[0][pitch], passive[1][pitch] = -PITCH_BOUND, PITCH_BOUND
     return {
         "torque_limit": _limit_vector(case.limits.torque, urdf["effort"], system.active,
                                       file=file, field="limits.torque", kind="effort"),
@@ -252,22 +323,56 @@ def _limits(case: Case, system: PartitionedSystem) -> dict[str, np.ndarray]:
                                         file=file, field="limits.velocity", kind="velocity"),
         "position_lower": np.full(system.n, -np.inf) if unbounded else urdf["lower"],
         "position_upper": np.full(system.n, np.inf) if unbounded else urdf["upper"],
-        "passive_lower": np.full(system.m, -np.inf) if unbounded else passive[0],
-        "passive_upper": np.full(system.m, np.inf) if unbounded else passive[1],
+        "passive_lower": np.where(unbounded_passive(system), -np.inf, passive[0])
+        if unbounded else passive[0],
+        "passive_upper": np.where(unbounded_passive(system), np.inf, passive[1])
+        if unbounded else passive[1],
     }
+
+
+def unbounded_passive(system: PartitionedSystem) -> np.ndarray:
+    """Passive coordinates that ``limits.position: none`` unbounds (all but the pitch bound
+    that keeps a free base away from its Euler singularity)."""
+    keep = np.zeros(system.m, dtype=bool)
+    if system.euler_singular_dofs:
+        keep[system.passive_position("base_pitch")] = True
+    return ~keep
 
 
 def _passive_start(case: Case, system: PartitionedSystem, q_start: np.ndarray):
     """(p, p') at t = 0: as given (a map may name some coordinates only: the others start at
     zero), or at rest at the static equilibrium of the arm at its start."""
     ps, file = case.task.passive_start, case.label
+    if ps is None:  # under gravity at rest where it can be: its static equilibrium
+        ps = "equilibrium" if system.gravity_acts and not system.has_free_base and system.m \
+            else "zero"
     if ps == "equilibrium":
-        return static_equilibrium(system, q_start), np.zeros(system.m)
-    p_start = np.zeros(system.m) if ps is None or ps.p is None else resolve_coordinates(
+        return _equilibrium_start(system, q_start, file), np.zeros(system.m)
+    if ps == "zero":
+        return np.zeros(system.m), np.zeros(system.m)
+    p_start = np.zeros(system.m) if ps.p is None else resolve_coordinates(
         ps.p, system.passive, file=file, field="task.passive_start.p", default=0.0)
-    pd_start = np.zeros(system.m) if ps is None or ps.pd is None else resolve_coordinates(
+    pd_start = np.zeros(system.m) if ps.pd is None else resolve_coordinates(
         ps.pd, system.passive, file=file, field="task.passive_start.pd", default=0.0)
+    if system.attitude_singularity(p_start) is not None:
+        raise InputError("base_pitch is at the Euler singularity (|cos pitch| < 1e-3, where yaw "
+                         "and roll align); plans keep |pitch| <= 80 deg", file=file,
+                         field="task.passive_start.p")
     return p_start, pd_start
+
+
+def _equilibrium_start(system: PartitionedSystem, q_start: np.ndarray, file: str) -> np.ndarray:
+    """The static equilibrium of the passive coordinates with the arm at its start: the
+    minimum of the potential that Newton reaches from p = 0 (a maximum is refused)."""
+    if system.has_free_base and system.gravity_acts:
+        raise InputError("a free base under gravity has no equilibrium (it falls)", file=file,
+                         field="task.passive_start")
+    p = static_equilibrium(system, q_start)
+    if not is_minimum(system, p, q_start):
+        raise InputError("the equilibrium nearest p = 0 is not a minimum of the potential (an "
+                         "unstable one); give task.passive_start", file=file,
+                         field="task.passive_start")
+    return p
 
 
 def _check_within(q, lower, upper, names, file, field_name):
@@ -303,9 +408,10 @@ def _weights(case: Case, system: PartitionedSystem, *, free_time: bool) -> Weigh
     objective, file = case.objective, case.label
     reaction = objective.base_reaction
     if isinstance(reaction, ReactionWeights):
-        force, moment = reaction.force, reaction.moment
+        force, moment, static = reaction.force, reaction.moment, reaction.static == "include"
     else:
         force = moment = float(reaction)
+        static = False
     motion = objective.base_motion
     if isinstance(motion, dict):
         base_motion = resolve_coordinates(motion, system.passive, file=file,
@@ -321,10 +427,12 @@ def _weights(case: Case, system: PartitionedSystem, *, free_time: bool) -> Weigh
     if objective.time and not free_time:
         raise InputError("needs a free final time (task.duration: {min, max})", file=file,
                          field="objective.time")
-    weights = Weights(reaction_force=force, reaction_moment=moment, base_motion=base_motion,
+    weights = Weights(reaction_force=force, reaction_moment=moment, reaction_static=static,
+                      base_motion=base_motion,
                       base_attitude=objective.base_attitude,
                       residual_vibration=objective.residual_vibration, effort=objective.effort,
-                      smoothness=objective.smoothness, time=objective.time)
+                      smoothness=objective.smoothness,
+                      jerk=0.0 if objective.jerk == "auto" else objective.jerk, time=objective.time)
     if not weights.active_terms():
         raise InputError("has no term with a positive weight", file=file, field="objective")
     return weights

@@ -125,7 +125,7 @@ def point_values(problem, transcription, times, p, q, pd, qd, pdd, qdd):
     N1 = transcription.intervals + 1
     pos, vel, accel = np.hstack([p, q]), np.hstack([pd, qd]), np.hstack([pdd, qdd])
     pf = PointFunctions.of(problem.system)
-    constraint = pf.mapped(pf.constraint(True), len(times))
+    constraint = pf.mapped(pf.constraint(problem.wrench_mode), len(times))
     _, tau, wrench = constraint(point_columns(p, q, pd, qd, pdd, qdd))
     traj = Trajectory(t=times[:N1], pos=pos[:N1], vel=vel[:N1], acc=accel[:N1],
                       mid_acc=accel[N1:] if transcription.has_midpoints else None)

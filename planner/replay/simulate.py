@@ -20,7 +20,7 @@ import pinocchio as pin
 
 from planner.integrate import dopri5
 from planner.model.numeric import NumericDynamics, static_equilibrium
-from planner.model.system import PartitionedSystem
+from planner.model.system import PartitionedSystem, geodesic_angle
 from planner.trajectory import Polynomial, Trajectory
 
 RTOL, ATOL = 1e-9, 1e-12  # the motion (compared with the plan at 1e-4 and below)
@@ -38,8 +38,23 @@ class Replay:
     fine: dict = field(default_factory=dict)  # t, q, qd, qdd, p, pd, pdd, tau, wrench
     hold: dict = field(default_factory=dict)  # t, p, pd, energy after the stop
     p_equilibrium: np.ndarray | None = None
-    residual_energy: float = 0.0  # at T, arm locked at the goal
+    residual_energy: float | None = 0.0  # at T, arm locked at the goal (None: no equilibrium)
     residual_amplitude: np.ndarray | None = None  # max |p - p_eq| while held still
+    pieces: list = field(default_factory=list, repr=False)  # (t0, t1, dense solution) per interval
+
+    def passive_at(self, t) -> np.ndarray:
+        """[p, p'] of the replayed motion at times t (rows) within the motion, from the
+        integrator's dense output."""
+        t = np.atleast_1d(np.asarray(t, dtype=float))
+        if not self.pieces:  # no passive coordinates
+            return np.zeros((len(t), 2 * self.p.shape[1]))
+        starts = np.array([piece[0] for piece in self.pieces])
+        which = np.clip(np.searchsorted(starts, t, side="right") - 1, 0, len(self.pieces) - 1)
+        out = np.zeros((len(t), 2 * self.p.shape[1]))
+        for i in np.unique(which):
+            mask = which == i
+            out[mask] = self.pieces[i][2](np.clip(t[mask], *self.pieces[i][:2]))
+        return out
 
     def metrics(self, system, q_goal_error: float) -> dict:
         """The replay's share of ``solution.json``'s ``metrics``."""
@@ -51,27 +66,32 @@ class Replay:
             "replay_deviation": self.deviation,
             "max_reaction_force": float(np.linalg.norm(wrench[:, :3], axis=1).max()),
             "max_reaction_moment": float(np.linalg.norm(wrench[:, 3:], axis=1).max()),
+            "max_dynamic_reaction_force": float(np.linalg.norm(
+                (wrench - fine["static_wrench"])[:, :3], axis=1).max()),
             "residual_vibration_energy": self.residual_energy,
-            "residual_vibration_amplitude": float(np.max(self.residual_amplitude))
+            "residual_vibration_amplitude": None if self.residual_energy is None else
+            float(np.max(self.residual_amplitude))
             if self.residual_amplitude is not None and self.residual_amplitude.size else 0.0,
             "effort": float(np.trapezoid(np.sum(tau**2, axis=1), t)),
             "peak_torque": float(np.abs(tau).max()),
             "goal_error": q_goal_error,
         }
-        rows = [system.passive_position(f"base_{d}") for d in system.base_rotation_dofs]
-        if system.has_free_base and rows:
-            attitude = fine["p"][:, rows]
-            change = attitude - attitude[0]
-            metrics["base_attitude_change"] = float(np.linalg.norm(change[-1]))
-            metrics["peak_base_attitude_change"] = float(np.linalg.norm(change, axis=1).max())
+        if system.has_free_base and system.base_rotation_dofs:  # geodesic angles from t = 0
+            R_0 = system.base_rotation(fine["p"][0])
+            change = [geodesic_angle(R_0, system.base_rotation(p)) for p in fine["p"]]
+            metrics["base_attitude_change"] = change[-1]
+            metrics["peak_base_attitude_change"] = float(np.max(change))
         else:
             metrics["base_attitude_change"] = None
             metrics["peak_base_attitude_change"] = None
         return metrics
 
 
+SAMPLES_PER_INTERVAL = 20  # the fine grid the limits and the objective are checked on
+
+
 def replay(system: PartitionedSystem, traj_active: Trajectory, p0, pd0, *, plan_p=None,
-           plan_mid_p=None, extra: float = 3.0, samples_per_interval: int = 8,
+           plan_mid_p=None, extra: float = 3.0, samples_per_interval: int = SAMPLES_PER_INTERVAL,
            hold_dt: float = 0.01) -> Replay:
     """Replay a planned active motion (``traj_active``: a ``Trajectory`` of active coordinates).
 
@@ -85,7 +105,7 @@ def replay(system: PartitionedSystem, traj_active: Trajectory, p0, pd0, *, plan_
     y = np.concatenate([p0, pd0])
     knots_y = [y]
     fine_t, fine_y = [], []
-    mid_y = []
+    mid_y, pieces = [], []
     for k in range(len(t_knots) - 1):
         t0, t1 = t_knots[k], t_knots[k + 1]
         grid = np.linspace(t0, t1, samples_per_interval + 1)
@@ -95,6 +115,7 @@ def replay(system: PartitionedSystem, traj_active: Trajectory, p0, pd0, *, plan_
             sol = dopri5(rhs, t0, y, t1, rtol=RTOL, atol=ATOL)
             ys = sol(grid)
             mid_y.append(sol(0.5 * (t0 + t1))[0])
+            pieces.append((t0, t1, sol))
             y = sol.y_end
         else:
             ys = np.zeros((len(grid), 0))
@@ -114,9 +135,26 @@ def replay(system: PartitionedSystem, traj_active: Trajectory, p0, pd0, *, plan_
         if plan_mid_p is not None:
             deviation = max(deviation, float(np.abs(np.array(mid_y)[:, :m] - plan_mid_p).max()))
 
-    result = Replay(t=t_knots, p=knots[:, :m], pd=knots[:, m:], deviation=deviation, fine=fine)
+    result = Replay(t=t_knots, p=knots[:, :m], pd=knots[:, m:], deviation=deviation, fine=fine,
+                    pieces=pieces)
     _hold(dyn, result, traj_active.pos[-1], extra, hold_dt)
     return result
+
+
+def local_replays(system: PartitionedSystem, traj_active: Trajectory, starts: np.ndarray
+                  ) -> list:
+    """Each interval replayed alone from the plan's own passive state at its start (``starts``:
+    rows = knots, [p, p']): (t0, t1, dense solution) per interval. Their differences from the
+    plan are the local errors of the discretization, free of what earlier intervals carried in
+    (mesh refinement splits the intervals where they are large)."""
+    dyn = NumericDynamics(system)
+    pieces = []
+    for k in range(traj_active.intervals):
+        t0, t1 = traj_active.t[k], traj_active.t[k + 1]
+        active = Polynomial(traj_active.position_polynomial(k))
+        rhs = dyn.passive_ode(lambda t, active=active, t0=t0: active(t - t0))
+        pieces.append((t0, t1, dopri5(rhs, t0, starts[k], t1, rtol=RTOL, atol=ATOL)))
+    return pieces
 
 
 def replay_motion(system, motion, duration: float, p0, pd0, *, extra: float = 3.0,
@@ -139,6 +177,13 @@ def replay_motion(system, motion, duration: float, p0, pd0, *, extra: float = 3.
     return result
 
 
+def samples(system: PartitionedSystem, t, q, qd, qdd, y) -> dict:
+    """The replayed motion's full state, passive accelerations (the passive rows of (1)),
+    joint torques and base wrench (numeric Pinocchio) at times t, from the active motion and the
+    replayed passive states y = [p, p']."""
+    return _samples(NumericDynamics(system), t, q, qd, qdd, y)
+
+
 def _samples(dyn, t, q, qd, qdd, y) -> dict:
     m = dyn.system.m
     p, pd = y[:, :m], y[:, m:]
@@ -146,8 +191,14 @@ def _samples(dyn, t, q, qd, qdd, y) -> dict:
                     for i in range(len(t))]) if m else np.zeros((len(t), 0))
     tau, wrench = zip(*(dyn.torques_and_wrench(p[i], q[i], pd[i], qd[i], pdd[i], qdd[i])
                         for i in range(len(t))), strict=True)
-    return {"t": t, "q": q, "qd": qd, "qdd": qdd, "p": p, "pd": pd, "pdd": pdd,
-            "tau": np.array(tau), "wrench": np.array(wrench)}
+    out = {"t": t, "q": q, "qd": qd, "qdd": qdd, "p": p, "pd": pd, "pdd": pdd,
+           "tau": np.array(tau), "wrench": np.array(wrench)}
+    # the static part of the wrench: the arm's weight at rest in the same configuration
+    zero_m, zero_n = np.zeros(m), np.zeros(dyn.system.n)
+    out["static_wrench"] = np.array([dyn.torques_and_wrench(p[i], q[i], zero_m, zero_n, zero_m,
+                                                            zero_n)[1] for i in range(len(t))]) \
+        if dyn.system.gravity_acts else np.zeros_like(out["wrench"])
+    return out
 
 
 def _hold(dyn, result: Replay, q_final, extra: float, dt: float) -> None:
@@ -157,10 +208,16 @@ def _hold(dyn, result: Replay, q_final, extra: float, dt: float) -> None:
     if m == 0:
         return
     p_T, pd_T = result.p[-1], result.pd[-1]
-    p_eq = static_equilibrium(system, q_final, p0=p_T) if (
-        np.any(system.stiffness) or np.any(system.model.gravity.linear)) else p_T.copy()
+    # a free base under gravity has no equilibrium (it falls): no residual figure there
+    has_equilibrium = not (system.has_free_base and system.gravity_acts)
+    p_eq = None
+    if has_equilibrium:
+        p_eq = static_equilibrium(system, q_final, p0=p_T) if system.has_potential else \
+            p_T.copy()
+        result.residual_energy = dyn.passive_energy(p_T, pd_T, q_final, p_eq)
+    else:
+        result.residual_energy = None
     result.p_equilibrium = p_eq
-    result.residual_energy = dyn.passive_energy(p_T, pd_T, q_final, p_eq)
     zero = np.zeros(system.n)
     times = np.linspace(0.0, extra, max(2, round(extra / dt) + 1)) if extra > 0 else \
         np.zeros(1)
@@ -172,10 +229,11 @@ def _hold(dyn, result: Replay, q_final, extra: float, dt: float) -> None:
         p_hold, pd_hold = y[:, :m], y[:, m:]
     else:
         p_hold, pd_hold = p_T[None], pd_T[None]
-    energy = np.array([dyn.passive_energy(p_hold[i], pd_hold[i], q_final, p_eq)
-                       for i in range(len(times))])
-    result.hold = {"t": result.t[-1] + times, "p": p_hold, "pd": pd_hold, "energy": energy}
-    result.residual_amplitude = np.abs(p_hold - p_eq).max(axis=0)
+    result.hold = {"t": result.t[-1] + times, "p": p_hold, "pd": pd_hold}
+    if has_equilibrium:
+        result.hold["energy"] = np.array([dyn.passive_energy(p_hold[i], pd_hold[i], q_final,
+                                                             p_eq) for i in range(len(times))])
+        result.residual_amplitude = np.abs(p_hold - p_eq).max(axis=0)
 
 
 def torque_replay(system, t_points: np.ndarray, tau_points: np.ndarray, x0: np.ndarray,

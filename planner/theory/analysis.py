@@ -7,6 +7,7 @@ from functools import cached_property
 
 import numpy as np
 
+from planner.errors import InputError
 from planner.model.symbolic import EquationsOfMotion
 from planner.theory import formulation as fm
 
@@ -40,6 +41,11 @@ class Analysis:
     """The formulation evaluated at one state; ``as_dict()`` gives the ``--json`` report."""
 
     def __init__(self, system, state: State) -> None:
+        if system.attitude_singularity(state.p) is not None:
+            raise InputError(f"base_pitch = {state.p[system.passive_position('base_pitch')]:g} "
+                             "is at the Euler singularity (|cos pitch| < 1e-3: yaw and roll "
+                             "align, H_p is singular and the paper's quantities undefined)",
+                             field="--p")
         self.system = system
         self.state = state
         self.formulation = fm.Formulation.of(system)

@@ -2,7 +2,7 @@
 # passive rotation about z, inertia 2.0 kg m^2, K = 200 N m/rad, D = 0.5 N m s/rad. Arm at
 # (0.3, 0): links 0.5/0.4 m, 2.0/1.0 kg. Rest-to-rest from (0, 0) to (pi/2, -pi/3) in 2 s,
 # |tau| <= 5 N m, minimizing the residual vibration energy at T + 1e-3 integral |tau|^2.
-# 50 intervals. Zero gravity.
+# Intervals auto: the peers' grid is the first, 50. Zero gravity.
 name: p2_flexible_2r
 model:
   urdf: ../../models/flexible_base_2r.urdf
@@ -17,4 +17,4 @@ objective:
   residual_vibration: 1.0
   effort: 1.0e-3
 limits: {torque: 5.0, velocity: none}    # as the reference problem: no joint velocity limit
-transcription: {method: hermite-simpson, intervals: 50}
+transcription: {method: hermite-simpson, intervals: auto}

@@ -1,6 +1,6 @@
 # Reference problem P3 (planner bench peers, planner only): the 7-DOF arm on a free 6-DOF
 # satellite with a reactionless-reachable goal (the attitude-only law's end point, as in
-# problems/free_floating/spatial_7dof_attitude.yaml). 50 intervals, trapezoidal.
+# problems/free_floating/spatial_7dof_attitude.yaml). trapezoidal, intervals auto (from 50).
 name: p3_spatial_7dof
 model:
   urdf: ../../models/spatial_7dof_satellite.urdf
@@ -14,4 +14,4 @@ objective:
   base_attitude: 1.0e+6
   base_motion: {base_yaw: 1.0e+3, base_pitch: 1.0e+3, base_roll: 1.0e+3}
   effort: 1.0e-2
-transcription: {method: trapezoidal, intervals: 50}   # verified to 1e-6 on the replay; 3x cheaper per iteration than Hermite-Simpson here
+transcription: {method: trapezoidal, intervals: auto}   # 3x cheaper per iteration than Hermite-Simpson here

@@ -1,7 +1,7 @@
 # Flexible-arm manipulator: two links, each two rigid segments joined at mid-span by a virtual
 # elastic joint (lumped model of Yoshikawa and Hosoda). With these stiffnesses the arm's two
-# bending modes are at about 1.5 and 8.7 Hz (straight arm); 200 intervals resolve both (at 100
-# the replay deviates by 4e-4 rad: unverified).
+# bending modes are at about 1.5 and 8.7 Hz (straight arm); the default grid (auto, from 50
+# intervals) is refined where the replay shows the 8.7 Hz mode unresolved.
 name: flexible_arm_2link
 model:
   urdf: ../../models/flexible_arm_2link.urdf
@@ -18,4 +18,4 @@ task:
 objective:
   residual_vibration: 1.0   # elastic energy left at T with the arm locked at the goal
   effort: 1.0e-3
-transcription: {method: hermite-simpson, intervals: 200}
+transcription: {method: hermite-simpson, intervals: auto}

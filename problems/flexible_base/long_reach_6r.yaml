@@ -20,4 +20,4 @@ task:
 objective:
   residual_vibration: 1.0
   effort: 1.0e-4
-transcription: {method: hermite-simpson, intervals: 100}   # 50 leave the 2.8 Hz mode unresolved
+transcription: {method: hermite-simpson, intervals: auto}   # refined where the 2.8 Hz mode needs it

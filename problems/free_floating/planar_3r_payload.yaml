@@ -20,4 +20,4 @@ objective:
   effort: 1.0e-3
 limits:
   torque: 10.0
-transcription: {method: hermite-simpson, intervals: 80}   # at 50 the replay deviates by 1.3e-4
+transcription: {method: hermite-simpson, intervals: auto}

@@ -23,4 +23,4 @@ objective:
   effort: 1.0e-3
 limits:
   torque: 10.0
-transcription: {method: hermite-simpson, intervals: 50}
+transcription: {method: hermite-simpson, intervals: auto}

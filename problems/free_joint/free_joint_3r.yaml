@@ -16,4 +16,4 @@ task:
   passive_goal: {p: [-0.3707963267948966]}   # links 2-3 hanging straight down again, at rest
 objective:
   effort: 1.0
-transcription: {method: hermite-simpson, intervals: 80}
+transcription: {method: hermite-simpson, intervals: auto}

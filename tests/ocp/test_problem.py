@@ -37,13 +37,13 @@ def test_resolve_with_another_goal_duration_and_weight_equals_a_fresh_build(meth
     scatter of the structured derivatives depend on T (polynomially), the quadratic objective's
     Hessian on both."""
     case = load_case(FLEX)
-    case.transcription.method = method
+    case.transcription.method, case.transcription.intervals = method, 50
     problem = planner.build(case)
     plan = problem.solve(goal=[1.2, -0.8], duration=2.5, objective={"effort": 1e-2})
     assert problem.build_count == 1
 
     def edit(c):
-        c.transcription.method = method
+        c.transcription.method, c.transcription.intervals = method, 50
         c.task.goal, c.task.duration, c.objective.effort = [1.2, -0.8], 2.5, 1e-2
 
     _same_plan(plan, _fresh(FLEX, edit))
@@ -51,8 +51,7 @@ def test_resolve_with_another_goal_duration_and_weight_equals_a_fresh_build(meth
     np.testing.assert_allclose(plan.knots("q")[-1], [1.2, -0.8], atol=1e-12)
     assert plan.case.task.duration == 2.5  # the plan records the case it solved
     again = problem.solve()  # and the built case itself is unchanged
-    _same_plan(again, planner.solve(load_case(FLEX) if method == "hermite-simpson" else case,
-                                    quiet=True))
+    _same_plan(again, planner.solve(case, quiet=True))
     assert problem.build_count == 1
 
 
