@@ -5,8 +5,10 @@ with ``cc -O1 -fno-tree-dominator-opts`` (gcc's dominator optimizations are supe
 CasADi's long straight-line code: 48 s instead of 6 s for the spatial model's per-point Hessian,
 for the same speed); the library is cached under ``$PLANNER_CACHE`` (default ``~/.cache/planner``)
 keyed by the SHA-256 of the function's serialization, so the compile is paid once per distinct
-function. Where no C compiler is available, ``compiler_available()`` says so and callers keep
-the interpreted function.
+function. The compile runs in a scratch folder beside the cache entries, each library renamed
+into place when complete; an interrupt terminates the compilers and removes the folder
+(``planner.interrupts``), so that no partial entry is ever cached. Where no C compiler is
+available, ``compiler_available()`` says so and callers keep the interpreted function.
 """
 
 from __future__ import annotations
@@ -15,10 +17,12 @@ import hashlib
 import os
 import shutil
 import subprocess
-import tempfile
+from contextlib import ExitStack
 from pathlib import Path
 
 import casadi as ca
+
+from planner import interrupts
 
 
 def cache_dir() -> Path:
@@ -63,20 +67,23 @@ def compiled_many(functions: list[ca.Function], flags: tuple[str, ...] = FLAGS
         cc = compiler()
         if cc is None:
             raise RuntimeError("no C compiler found (set CC)")
-        with tempfile.TemporaryDirectory(dir=cache_dir()) as tmp:
+        with interrupts.activity("compiling C code"), \
+                interrupts.temporary_directory(cache_dir()) as tmp, ExitStack() as children:
             jobs = []
             for function, library in missing:
-                c_file = Path(tmp) / f"{library.stem}.c"
+                c_file = tmp / f"{library.stem}.c"
                 generator = ca.CodeGenerator(c_file.name, {"with_header": False})
                 generator.add(function)
                 generator.generate(f"{tmp}/")
-                out = Path(tmp) / library.name
-                jobs.append((subprocess.Popen([cc, *flags, "-shared", "-fPIC", "-o", str(out),
-                                               str(c_file), "-lm"], stdout=subprocess.DEVNULL,
-                                              stderr=subprocess.PIPE), out, library))
+                out = tmp / library.name
+                process = children.enter_context(interrupts.child(
+                    [cc, *flags, "-shared", "-fPIC", "-o", str(out), str(c_file), "-lm"],
+                    stdout=subprocess.DEVNULL, stderr=subprocess.PIPE))
+                jobs.append((process, out, library))
             for process, out, library in jobs:
                 _, error = process.communicate()
+                interrupts.check()  # a compiler ended by an interrupt is not a failure
                 if process.returncode != 0:
                     raise RuntimeError(f"compiling {library.stem} failed: {error.decode()[:500]}")
-                os.replace(out, library)  # atomic: concurrent builders agree
+                interrupts.move_into_place(out, library)  # atomic: concurrent builders agree
     return [ca.external(f.name(), str(lib)) for f, lib in zip(functions, libraries, strict=True)]

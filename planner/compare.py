@@ -19,6 +19,7 @@ from pathlib import Path
 import numpy as np
 
 from planner.case import Case, load_case
+from planner.interrupts import staged_directory, write_text
 from planner.jsonio import dumps
 from planner.ocp.costs import objective_on_replay
 from planner.ocp.pipeline import Problem
@@ -185,17 +186,18 @@ def _violation_text(v: dict) -> str:
 
 
 def write(comparison: Comparison, out_dir: str | Path, plots: bool = True) -> dict[str, Path]:
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    paths = {"json": out / "comparison.json", "markdown": out / "comparison.md"}
-    paths["json"].write_text(dumps(comparison.as_dict()) + "\n")
-    name = comparison.system.name
-    paths["markdown"].write_text(f"# {name}: reactionless path, optimized plan, baseline\n\n"
-                                 f"T = {comparison.plan.duration:g} s, each motion replayed "
-                                 "by the independent integrator.\n\n"
-                                 + table(comparison, markdown=True) + "\n")
-    if plots:
-        from planner.io.plots import plot_comparison
+    """comparison.json, comparison.md and the figures; a new folder appears with all of them or
+    not at all, each file is replaced atomically (``planner.interrupts``)."""
+    with staged_directory(out_dir) as stage:
+        out = stage.path
+        paths = {"json": out / "comparison.json", "markdown": out / "comparison.md"}
+        write_text(paths["json"], dumps(comparison.as_dict()) + "\n")
+        name = comparison.system.name
+        write_text(paths["markdown"], f"# {name}: reactionless path, optimized plan, baseline"
+                   f"\n\nT = {comparison.plan.duration:g} s, each motion replayed by the "
+                   "independent integrator.\n\n" + table(comparison, markdown=True) + "\n")
+        if plots:
+            from planner.io.plots import plot_comparison
 
-        paths.update(plot_comparison(comparison, out))
-    return paths
+            paths.update(plot_comparison(comparison, out))
+    return {key: stage.final(path) for key, path in paths.items()}

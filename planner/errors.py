@@ -1,6 +1,7 @@
 """Errors with a meaning for the user, and the exit codes they map to.
 
-Exit codes everywhere: 0 success, 2 bad input, 3 a solve without a verified plan, 1 a bug.
+Exit codes everywhere: 0 success, 2 bad input, 3 a solve without a verified plan, 1 a bug;
+130 and 143 interrupted by SIGINT and SIGTERM (128 + the signal's number, ``planner.interrupts``).
 """
 
 from __future__ import annotations
@@ -9,6 +10,8 @@ EXIT_OK = 0
 EXIT_BUG = 1
 EXIT_BAD_INPUT = 2
 EXIT_UNVERIFIED = 3
+EXIT_SIGINT = 130
+EXIT_SIGTERM = 143
 
 
 class PlannerError(Exception):

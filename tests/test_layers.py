@@ -18,8 +18,8 @@ PACKAGE = ROOT / "planner"
 
 # lowest first; a module may import its own layer and those below
 LAYERS = [
-    ("planner.errors", "planner.version", "planner.jsonio", "planner.integrate",
-     "planner.codegen", "planner.case"),
+    ("planner.errors", "planner.version", "planner.jsonio", "planner.interrupts",
+     "planner.integrate", "planner.codegen", "planner.case"),
     ("planner.dynamics", "planner.model"),
     ("planner.theory",),
     ("planner.trajectory",),

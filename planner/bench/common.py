@@ -5,11 +5,10 @@ from __future__ import annotations
 import json
 import os
 import platform
-import subprocess
 import sys
-import tempfile
 import time
 
+from planner.interrupts import run_child, temporary_directory
 from planner.version import __version__
 
 
@@ -27,11 +26,10 @@ def machine() -> dict:
 def fresh_process(args: list[str], timeout: float = 7200) -> tuple[float, dict | None, str]:
     """Run ``python ARGS`` in a fresh process with an empty compile cache: (wall time, the JSON
     object its last output line holds or None, the last line of its errors)."""
-    with tempfile.TemporaryDirectory() as cache:
-        env = {**os.environ, "PLANNER_CACHE": cache}
+    with temporary_directory() as cache:  # both removed and killed by an interrupt
+        env = {**os.environ, "PLANNER_CACHE": str(cache)}
         start = time.perf_counter()
-        out = subprocess.run([sys.executable, *args], env=env, capture_output=True, text=True,
-                             timeout=timeout)
+        out = run_child([sys.executable, *args], env=env, text=True, timeout=timeout)
         wall = time.perf_counter() - start
     if out.returncode != 0:
         return wall, None, out.stderr.strip().splitlines()[-1] if out.stderr.strip() else "?"

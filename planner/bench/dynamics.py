@@ -19,6 +19,7 @@ import numpy as np
 import pinocchio as pin
 
 from planner.codegen import compiled, compiler_available
+from planner.interrupts import write_text
 
 MODELS = {
     "planar_3r (free planar)": "problems/free_floating/planar_3r.yaml",
@@ -102,10 +103,8 @@ def run(out_dir: str | Path = "results", states: int = 1000, compile: bool = Tru
               + f"  pinocchio {row['pinocchio_us']:.2f} us/state")
     maps = bench_maps(root)
     print(f"coupling maps, spatial 7-DOF, 100 x 100: {maps['time_s']:.2f} s")
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    report = out / "bench-dynamics.md"
-    report.write_text(_markdown(rows, states, compile) + _maps_markdown(maps))
+    report = write_text(Path(out_dir) / "bench-dynamics.md",
+                        _markdown(rows, states, compile) + _maps_markdown(maps))
     print(f"wrote {report}")
     return report
 

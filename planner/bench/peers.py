@@ -41,13 +41,13 @@ from __future__ import annotations
 
 import json
 import statistics
-import tempfile
 from pathlib import Path
 
 import numpy as np
 
 from planner.bench.common import fresh_process, machine
 from planner.case import load_case
+from planner.interrupts import temporary_directory, write_text
 from planner.model.urdf import build_system
 from planner.ocp.costs import objective_on_replay
 from planner.ocp.pipeline import Problem, solve
@@ -159,10 +159,11 @@ def knot_spline(t, q, qd) -> HermiteMotion:
 _PLANNER_FIRST = """
 import json, sys
 import planner
+from planner.interrupts import run
 case = planner.load_case(sys.argv[1])
 if int(sys.argv[2]):
     case.transcription.intervals = int(sys.argv[2])
-plan = planner.solve(case, quiet=True)
+plan = run(lambda: planner.solve(case, quiet=True), "the first solve")
 print(json.dumps({"status": plan.status, "iterations": plan.iterations}))
 """
 
@@ -226,7 +227,7 @@ def refined_peer_entry(name: str, spec: dict, problem, tolerance: float, folder:
         if result["success"] and replay["replay_deviation"] <= tolerance:
             refined = {**spec, "intervals": intervals}
             path = folder / f"{spec['name']}-{name}-{intervals}.json"
-            path.write_text(json.dumps(refined))
+            write_text(path, json.dumps(refined))
             entry = peer_entry(name, refined, path, repeats)
             if "result" in entry:
                 entry["replay"] = replay_peer(problem, entry.pop("result"))
@@ -288,7 +289,7 @@ def run(out_dir: str | Path = "results", repeats: int = 5, root: Path | None = N
         raise InputError(f"peer(s) not installed: {', '.join(missing)}; install the optional "
                          "extra with pip install -e '.[peers]'", field="bench peers")
     results = {"machine": _machine(), "problems": {}}
-    with tempfile.TemporaryDirectory() as tmp:
+    with temporary_directory() as tmp:  # removed also by an interrupt
         for label, rel in PROBLEMS.items():
             path = root / rel
             print(f"{label}: planner ...", flush=True)
@@ -307,7 +308,7 @@ def run(out_dir: str | Path = "results", repeats: int = 5, root: Path | None = N
             if label != "P3":
                 spec = spec_from_case(path)
                 spec_path = Path(tmp) / f"{label}.json"
-                spec_path.write_text(json.dumps(spec))
+                write_text(spec_path, json.dumps(spec))
                 tolerance = problem.settings.replay_tolerance
                 for peer in peers:
                     print(f"{label}: {peer} ...", flush=True)
@@ -322,10 +323,8 @@ def run(out_dir: str | Path = "results", repeats: int = 5, root: Path | None = N
             results["problems"][label] = {"case": rel, "replay_tolerance":
                                           problem.settings.replay_tolerance, **entry}
     out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    (out / "peers.json").write_text(json.dumps(results, indent=1, default=float) + "\n")
-    report = out / "PEERS.md"
-    report.write_text(markdown(results))
+    write_text(out / "peers.json", json.dumps(results, indent=1, default=float) + "\n")
+    report = write_text(out / "PEERS.md", markdown(results))
     print(f"wrote {report}")
     return report
 

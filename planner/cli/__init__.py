@@ -1,7 +1,8 @@
 """The ``planner`` command line.
 
 Exit codes: 0 success, 2 bad input (one line naming the file and the field), 3 a solve that did
-not produce a verified plan, 1 a bug (with its traceback).
+not produce a verified plan, 1 a bug (with its traceback); 130 (SIGINT) and 143 (SIGTERM)
+interrupted, with one line and no traceback (``planner.interrupts``).
 """
 
 from __future__ import annotations
@@ -9,6 +10,7 @@ from __future__ import annotations
 import sys
 from collections.abc import Sequence
 
+from planner import interrupts
 from planner.cli.commands import parse_coordinates, parse_gain
 from planner.cli.parser import build_parser, join_vector_options
 from planner.errors import EXIT_BAD_INPUT, PlannerError
@@ -22,8 +24,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     if not getattr(args, "run", None):
         parser.print_help()
         return EXIT_BAD_INPUT
-    try:
-        return args.run(args)
+    try:  # in a worker thread: SIGINT and SIGTERM end it at once, exit 130 or 143
+        return interrupts.run(lambda: args.run(args), f"running {args.command}")
     except PlannerError as error:
         print(f"planner: error: {error}", file=sys.stderr)
         return error.exit_code

@@ -1,5 +1,6 @@
 """The verbs: each parses its arguments into the layers' calls and prints what they return.
-No numerics here."""
+No numerics here. Each verb writes its result folder through ``staged_directory``: a new folder
+appears complete or not at all."""
 
 from __future__ import annotations
 
@@ -9,6 +10,7 @@ from pathlib import Path
 import numpy as np
 
 from planner.errors import EXIT_OK, EXIT_UNVERIFIED, InputError
+from planner.interrupts import staged_directory
 
 
 def parse_coordinates(text: str | None, names: list[str], option: str,
@@ -97,7 +99,7 @@ def analyze(args) -> int:
     return EXIT_OK
 
 
-def _summary(plan, paths) -> str:
+def _summary(plan, out: Path) -> str:
     m = plan.metrics
     lines = [
         f"{plan.system.name}: {plan.status} (IPOPT: {plan.ipopt_status}, "
@@ -119,7 +121,7 @@ def _summary(plan, paths) -> str:
         lines.append("  refinement: " + ", ".join(
             f"N={a['intervals']}: {a['status']} ({a['replay_deviation']:.1e})"
             for a in plan.attempts))
-    lines.append(f"  wrote {paths['solution'].parent}/")
+    lines.append(f"  wrote {out}/")
     return "\n".join(lines)
 
 
@@ -135,10 +137,11 @@ def solve(args) -> int:
     _nonnegative(args.extra, "--extra")
     plan = solve_case(case, refine=args.refine, quiet=args.quiet, extra=args.extra)
     out = Path(args.out) if args.out else Path("results") / case.name
-    paths = write_solution(plan, out, dt=args.dt)
-    if not args.no_plots:
-        plot_plan(plan, out)
-    print(_summary(plan, paths))
+    with staged_directory(out) as stage:  # a new folder appears complete or not at all
+        write_solution(plan, stage.path, dt=args.dt)
+        if not args.no_plots:
+            plot_plan(plan, stage.path)
+    print(_summary(plan, out))
     return EXIT_OK if plan.verified else EXIT_UNVERIFIED
 
 
@@ -168,14 +171,15 @@ def simulate(args) -> int:
                      f"{open_loop['active_deviation']:.3e}, passive deviation "
                      f"{open_loop['passive_deviation']:.3e}")
     out = Path(args.out) if args.out else path.parent
-    written = write_json(out / "simulation.json", report)
-    if not args.no_plots:
-        from planner.io.plots import plot_passive_energy, plot_replay
+    with staged_directory(out) as stage:
+        write_json(stage.path / "simulation.json", report)
+        if not args.no_plots:
+            from planner.io.plots import plot_passive_energy, plot_replay
 
-        plot_replay(plan, out / "simulate_replay.png")  # beside solve's own figures
-        if system.m:
-            plot_passive_energy(plan, out / "simulate_passive_energy.png")
-    lines.append(f"  wrote {written}")
+            plot_replay(plan, stage.path / "simulate_replay.png")  # beside solve's figures
+            if system.m:
+                plot_passive_energy(plan, stage.path / "simulate_passive_energy.png")
+    lines.append(f"  wrote {out / 'simulation.json'}")
     print("\n".join(lines))
     return EXIT_OK if report["replay_status"] == "consistent" else EXIT_UNVERIFIED
 
@@ -204,12 +208,13 @@ def _control(args, plan, path) -> int:
                      + (f", |H_pq (E - H_pq^+ H_pq) xi| <= {run.coupling_null.max():.1e}"
                         if name.endswith("xi") else ""))
     out = Path(args.out) if args.out else path.parent
-    written = write_json(out / "control.json", report)
-    if not args.no_plots:
-        from planner.io.plots import plot_control
+    with staged_directory(out) as stage:
+        write_json(stage.path / "control.json", report)
+        if not args.no_plots:
+            from planner.io.plots import plot_control
 
-        plot_control(system.name, runs, out / "control.png")
-    lines.append(f"  wrote {written}")
+            plot_control(system.name, runs, stage.path / "control.png")
+    lines.append(f"  wrote {out / 'control.json'}")
     print("\n".join(lines))
     return EXIT_OK
 
@@ -223,11 +228,13 @@ def compare(args) -> int:
     _nonnegative(args.extra, "--extra")
     comparison = compare_case(case, quiet=args.quiet, extra=args.extra)
     out = Path(args.out) if args.out else Path("results") / case.name
-    paths = write(comparison, out, plots=not args.no_plots)
-    if args.animate:
-        from planner.io.animate import animate_comparison
+    with staged_directory(out) as stage:
+        paths = write(comparison, stage.path, plots=not args.no_plots)
+        if args.animate:
+            from planner.io.animate import animate_comparison
 
-        paths["animation"] = animate_comparison(comparison, out / "comparison.gif")
+            paths["animation"] = animate_comparison(comparison, stage.path / "comparison.gif")
+    paths = {key: stage.final(path) for key, path in paths.items()}
     print(f"{comparison.system.name}: three motions over T = {comparison.plan.duration:g} s, "
           "each replayed")
     print(table(comparison))
@@ -277,16 +284,17 @@ def coupling_map(args) -> int:
     maps = coupling_maps(system, case.default_active_start(system), np.zeros(system.m),
                          tuple(args.joints), grid=args.grid)
     out = Path(args.out) if args.out else Path("results") / case.name
-    npz = maps.save(out / "maps.npz")
     units = system.units()
-    paths = [] if args.no_plots else plot_maps(maps, system.name, out,
-                                               tuple(units[j] for j in args.joints))
+    with staged_directory(out) as stage:
+        maps.save(stage.path / "maps.npz")
+        paths = [] if args.no_plots else plot_maps(maps, system.name, stage.path,
+                                                   tuple(units[j] for j in args.joints))
     failing = int(np.sum(~maps.range_condition))
     print(f"{system.name}: maps over {args.grid} x {args.grid} of {args.joints[0]}, "
           f"{args.joints[1]} in {maps.time_s:.2f} s; range condition (35) fails at "
           f"{failing} of {maps.range_condition.size} points; reaction null space dimension "
           f"{int(maps.null_space_dimension.min())}..{int(maps.null_space_dimension.max())}")
-    print(f"wrote {npz}" + (f" and {len(paths)} figures" if paths else ""))
+    print(f"wrote {out / 'maps.npz'}" + (f" and {len(paths)} figures" if paths else ""))
     return EXIT_OK
 
 

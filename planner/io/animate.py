@@ -9,6 +9,8 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
+from planner.interrupts import atomic_path
+
 
 class Skeleton:
     """The geometry of a system at a configuration: segments, base box, end effector."""
@@ -134,11 +136,13 @@ def _render(panels, times, out: Path, fps: float) -> Path:
                 axes[i].set_zlim(center[2] - half, center[2] + half)
         return []
 
-    out.parent.mkdir(parents=True, exist_ok=True)
     fig.subplots_adjust(left=0.1, right=0.97, wspace=0.3)
     animation = FuncAnimation(fig, frame, frames=len(times), blit=False)
-    animation.save(out, writer=PillowWriter(fps=fps))
-    plt.close(fig)
+    try:
+        with atomic_path(out) as temporary:  # a temporary sibling, renamed into place
+            animation.save(temporary, writer=PillowWriter(fps=fps))
+    finally:
+        plt.close(fig)
     return out
 
 

@@ -1,4 +1,6 @@
-"""PNG figures of a plan and its replay (matplotlib, headless)."""
+"""PNG figures of a plan and its replay (matplotlib, headless). Each figure is written to a
+temporary sibling and renamed into place; a new folder of figures appears complete or not at all
+(``planner.interrupts``)."""
 
 from __future__ import annotations
 
@@ -6,6 +8,7 @@ from pathlib import Path
 
 import numpy as np
 
+from planner.interrupts import atomic_path, staged_directory
 from planner.model.numeric import NumericDynamics
 
 
@@ -25,17 +28,25 @@ def _positive(values: np.ndarray) -> np.ndarray:
 
 
 def finish(fig, path: Path) -> Path:
+    """Lay out, save (atomically: a temporary sibling renamed into place) and close a figure."""
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    pyplot().close(fig)
-    return path
+    try:
+        with atomic_path(path) as temporary:
+            fig.savefig(temporary, dpi=110)
+    finally:
+        pyplot().close(fig)
+    return Path(path)
 
 
 def plot_plan(plan, out_dir: str | Path) -> list[Path]:
     """coordinates.png, torques.png, reaction.png, passive_energy.png, replay.png."""
+    with staged_directory(out_dir) as stage:
+        paths = _plan_figures(plan, stage.path)
+    return [stage.final(path) for path in paths]
+
+
+def _plan_figures(plan, out: Path) -> list[Path]:
     plt = pyplot()
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
     system, replay = plan.system, plan.replay
     t = np.linspace(0.0, plan.duration, 400)
     paths = []
@@ -150,9 +161,13 @@ STYLES = {"reactionless": dict(color="tab:green", ls="--"),
 def plot_comparison(comparison, out_dir: str | Path) -> dict[str, Path]:
     """Overlays of the three motions (each with its ``label``): joint paths, passive
     coordinates, residual vibration."""
+    with staged_directory(out_dir) as stage:
+        paths = _comparison_figures(comparison, stage.path)
+    return {key: stage.final(path) for key, path in paths.items()}
+
+
+def _comparison_figures(comparison, out: Path) -> dict[str, Path]:
     plt = pyplot()
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
     system, motions = comparison.system, comparison.motions
     paths = {}
 
@@ -247,11 +262,16 @@ def plot_control(name: str, runs: dict, path: Path) -> Path:
 def plot_maps(maps, system_name: str, out_dir: str | Path,
               units: tuple[str, str] | None = None) -> list[Path]:
     """Heat maps; axes in degrees (revolute) or metres (``units`` "m": prismatic)."""
+    with staged_directory(out_dir) as stage:
+        paths = _map_figures(maps, system_name, stage.path, units)
+    return [stage.final(path) for path in paths]
+
+
+def _map_figures(maps, system_name: str, out: Path, units: tuple[str, str] | None
+                 ) -> list[Path]:
     from matplotlib.colors import LogNorm
 
     plt = pyplot()
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
     prismatic = [unit == "m" for unit in units] if units else [False, False]
     degrees = [a if linear else np.degrees(a) for a, linear in zip(maps.axes, prismatic,
                                                                     strict=True)]

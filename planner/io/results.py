@@ -3,7 +3,8 @@
 ``solution.json`` holds everything needed to replay the plan elsewhere: the resolved case (its
 URDF path made relative to the solution file, with the URDF's sha256), the knot values (rows =
 knots; Hermite-Simpson midpoints under ``midpoints``), the metrics of the replay, the objective
-terms, the solver's statistics and the provenance.
+terms, the solver's statistics and the provenance. Every file is written to a temporary sibling
+and renamed into place (``planner.interrupts``).
 """
 
 from __future__ import annotations
@@ -20,6 +21,7 @@ import numpy as np
 
 from planner.case import case_from_dict
 from planner.errors import InputError
+from planner.interrupts import atomic_path, run_child, staged_directory, write_text
 from planner.jsonio import dumps, to_jsonable
 from planner.model.urdf import build_system
 from planner.ocp.plan import Plan
@@ -37,8 +39,8 @@ def provenance(case) -> dict[str, Any]:
     commit = None
     try:
         root = Path(__file__).resolve().parents[2]
-        commit = subprocess.run(["git", "rev-parse", "HEAD"], cwd=root, capture_output=True,
-                                text=True, timeout=5).stdout.strip() or None
+        commit = run_child(["git", "rev-parse", "HEAD"], cwd=root, text=True,
+                           timeout=5).stdout.strip() or None
     except (OSError, subprocess.SubprocessError):
         pass
     case_sha = hashlib.sha256(case.source.read_bytes()).hexdigest() \
@@ -95,13 +97,14 @@ def solution_dict(plan: Plan, out_dir: Path) -> dict[str, Any]:
 
 
 def write_solution(plan: Plan, out_dir: str | Path, dt: float | None = None) -> dict[str, Path]:
-    """Write solution.json and trajectory.csv (``dt``: resample the CSV on that step)."""
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    paths = {"solution": out / "solution.json", "trajectory": out / "trajectory.csv"}
-    paths["solution"].write_text(dumps(solution_dict(plan, out)) + "\n")
-    write_trajectory_csv(plan, paths["trajectory"], dt)
-    return paths
+    """Write solution.json and trajectory.csv (``dt``: resample the CSV on that step); a new
+    folder appears with both or not at all, each file is replaced atomically."""
+    with staged_directory(out_dir) as stage:
+        out = stage.path
+        paths = {"solution": out / "solution.json", "trajectory": out / "trajectory.csv"}
+        write_text(paths["solution"], dumps(solution_dict(plan, stage.target)) + "\n")
+        write_trajectory_csv(plan, paths["trajectory"], dt)
+    return {key: stage.final(path) for key, path in paths.items()}
 
 
 def write_trajectory_csv(plan: Plan, path: Path, dt: float | None = None) -> None:
@@ -120,7 +123,7 @@ def write_trajectory_csv(plan: Plan, path: Path, dt: float | None = None) -> Non
     tau = plan.sample("tau", grid)
     for j, name in enumerate(system.active):
         columns.append((f"tau:{name} [{'N' if units[name] == 'm' else 'N m'}]", tau[:, j]))
-    with path.open("w", newline="") as handle:
+    with atomic_path(path) as temporary, temporary.open("w", newline="") as handle:
         writer = csv.writer(handle)
         writer.writerow([c[0] for c in columns])
         for i in range(len(grid)):
@@ -202,8 +205,6 @@ def read_plan(path: str | Path) -> Plan:
 
 
 def write_json(path: str | Path, report: Any) -> Path:
-    """A report as JSON (numpy arrays as lists, non-finite numbers as null)."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text(dumps(report) + "\n")
-    return path
+    """A report as JSON (numpy arrays as lists, non-finite numbers as null), written
+    atomically."""
+    return write_text(path, dumps(report) + "\n")

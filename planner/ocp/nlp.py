@@ -34,6 +34,7 @@ import casadi as ca
 import numpy as np
 
 from planner.errors import InputError, StructureError
+from planner.interrupts import activity
 from planner.ocp import costs
 from planner.ocp import derivatives as dv
 from planner.ocp.points import PointFunctions
@@ -565,7 +566,8 @@ class CollocationNLP:
         scale = self.objective_scale()
         solver = self._solver(self.quiet if quiet is None else quiet, cold=guess is None)
         par = self.parameters.values(problem, scale)
-        result = solver(x0=x0, p=par, lbx=lbw, ubx=ubw, lbg=lbg, ubg=ubg)
+        with activity("solving with IPOPT"):
+            result = solver(x0=x0, p=par, lbx=lbw, ubx=ubw, lbg=lbg, ubg=ubg)
         stats = solver.stats()
         if stats.get("return_status") == "Invalid_Option":  # e.g. an HSL solver, no library
             raise InputError("IPOPT refused the options at run time (Invalid_Option; a linear "

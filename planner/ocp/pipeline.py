@@ -21,6 +21,7 @@ from pydantic import ValidationError
 
 from planner.case import Case, format_validation_error, load_case
 from planner.errors import InputError
+from planner.interrupts import activity
 from planner.model.system import PartitionedSystem
 from planner.model.urdf import build_system
 from planner.ocp.nlp import CollocationNLP
@@ -35,11 +36,13 @@ REFINEMENTS = 3  # solve(refine=True): up to three doublings of the grid
 def solve_once(nlp: CollocationNLP, problem: PlanningProblem, warm_start, *, quiet: bool = True,
                extra: float = 3.0, cache: dict | None = None, case: Case | None = None) -> Plan:
     """Warm start, IPOPT, the plan read back, its replay: the one solve sequence."""
-    guess = initial_guess(nlp, problem, warm_start, cache)
+    with activity("computing the warm start"):
+        guess = initial_guess(nlp, problem, warm_start, cache)
     raw = nlp.solve(guess.pop("w"), problem, quiet=quiet)
     plan = make_plan(nlp, raw, guess, problem)
     plan.case = case
-    return verify(plan, extra=extra)
+    with activity("replaying the plan"):
+        return verify(plan, extra=extra)
 
 
 class Problem:
@@ -52,13 +55,14 @@ class Problem:
     def __init__(self, case: Case, *, system: PartitionedSystem | None = None,
                  quiet: bool = True, cache: dict | None = None, **nlp_options: Any) -> None:
         self.case = case
-        self.system = system or build_system(case)
-        self.problem = build_problem(case, self.system)
         self.quiet = quiet
         self.build_count = 0
         self._nlp_options = nlp_options
         self._cache = {} if cache is None else cache  # reactionless paths, by task
-        self.nlp = self._build()
+        with activity("building the problem"):
+            self.system = system or build_system(case)
+            self.problem = build_problem(case, self.system)
+            self.nlp = self._build()
 
     def _build(self) -> CollocationNLP:
         nlp = CollocationNLP(self.problem, quiet=self.quiet, **self._nlp_options)

@@ -20,6 +20,7 @@ from pathlib import Path
 import casadi as ca
 import numpy as np
 
+from planner.interrupts import atomic_path
 from planner.model.symbolic import EquationsOfMotion
 from planner.model.system import PartitionedSystem
 from planner.theory import formulation as fm
@@ -38,14 +39,15 @@ class CouplingMaps:
     time_s: float
 
     def save(self, path: str | Path) -> Path:
+        """Write the maps as an ``.npz`` archive at exactly ``path``, atomically."""
         path = Path(path)
-        path.parent.mkdir(parents=True, exist_ok=True)
-        np.savez(path, joints=np.array(self.joints), axis_0=self.axes[0], axis_1=self.axes[1],
-                 coupling_index=self.coupling_index,
-                 compensability_index=self.compensability_index,
-                 range_condition=self.range_condition, range_residual=self.range_residual,
-                 null_space_dimension=self.null_space_dimension,
-                 jacobian_min_singular_value=self.jacobian_min_singular_value)
+        with atomic_path(path) as temporary, temporary.open("wb") as handle:
+            np.savez(handle, joints=np.array(self.joints), axis_0=self.axes[0],
+                     axis_1=self.axes[1], coupling_index=self.coupling_index,
+                     compensability_index=self.compensability_index,
+                     range_condition=self.range_condition, range_residual=self.range_residual,
+                     null_space_dimension=self.null_space_dimension,
+                     jacobian_min_singular_value=self.jacobian_min_singular_value)
         return path
 
 
