@@ -22,6 +22,7 @@ from pydantic import ValidationError
 
 from planner.case import Case, format_validation_error, load_case
 from planner.errors import InputError
+from planner.interrupts import activity
 from planner.model.system import PartitionedSystem
 from planner.model.urdf import build_system
 from planner.ocp.mesh import MAX_INTERVALS, MAX_REFINEMENTS, refined_mesh
@@ -35,11 +36,13 @@ from planner.replay.simulate import Replay
 def solve_once(nlp: CollocationNLP, problem: PlanningProblem, warm_start, *, quiet: bool = True,
                extra: float = 3.0, cache: dict | None = None, case: Case | None = None) -> Plan:
     """Warm start, IPOPT, the plan read back, its replay: the one solve sequence."""
-    guess = initial_guess(nlp, problem, warm_start, cache)
+    with activity("computing the warm start"):
+        guess = initial_guess(nlp, problem, warm_start, cache)
     raw = nlp.solve(guess.pop("w"), problem, quiet=quiet)
     plan = make_plan(nlp, raw, guess, problem)
     plan.case = case
-    return verify(plan, extra=extra, cache=cache)
+    with activity("replaying the plan"):
+        return verify(plan, extra=extra, cache=cache)
 
 
 class Problem:
@@ -53,14 +56,15 @@ class Problem:
                  quiet: bool = True, cache: dict | None = None,
                  mesh: np.ndarray | None = None, **nlp_options: Any) -> None:
         self.case = case
-        self.system = system or build_system(case)
         self.mesh = None if mesh is None else tuple(float(x) for x in mesh)
-        self.problem = self._resolve(case)
         self.quiet = quiet
         self.build_count = 0
         self._nlp_options = nlp_options
         self._cache = {} if cache is None else cache  # reactionless paths, by task
-        self.nlp = self._build()
+        with activity("building the problem"):
+            self.system = system or build_system(case)
+            self.problem = self._resolve(case)
+            self.nlp = self._build()
 
     def _resolve(self, case: Case) -> PlanningProblem:
         """The case resolved against the system, on this problem's mesh."""
