@@ -122,3 +122,47 @@ def rk4(f, x, v, t0, T, steps):
         v = v + h / 6 * (k1a + 2 * k2a + 2 * k3a + k4a)
         t += h
     return x, v
+
+
+def kinetic_mass_matrix(system, x):
+    """M(x) from Pinocchio's kinetic energy alone (forward kinematics and body inertias: no
+    crba, no CasADi): T is quadratic in v, so M_ij = (T(e_i + e_j) - T(e_i - e_j)) / 2, a
+    central difference exact for any step up to rounding (~1e-16 |M|)."""
+    import pinocchio as pin
+
+    model, data = system.model, system.model.createData()
+    E = np.eye(model.nv)
+
+    def T(v):
+        return pin.computeKineticEnergy(model, data, x, v)
+
+    return np.array([[(T(E[i] + E[j]) - T(E[i] - E[j])) / 2 for j in range(model.nv)]
+                     for i in range(model.nv)])
+
+
+def passive_momentum(system, x, v):
+    """The momentum conjugate to the passive coordinates, dT/dp' (= H_p p' + H_pq q'), by the
+    same exact central differences of Pinocchio's kinetic energy."""
+    import pinocchio as pin
+
+    model, data = system.model, system.model.createData()
+    out = np.zeros(system.m)
+    for i, k in enumerate(system.passive_index):
+        e = np.zeros(model.nv)
+        e[k] = 1.0
+        out[i] = (pin.computeKineticEnergy(model, data, x, v + e)
+                  - pin.computeKineticEnergy(model, data, x, v - e)) / 2
+    return out
+
+
+def minor_volume(A) -> float:
+    """The product of the singular values of A over its smaller dimension k, by Cauchy-Binet:
+    sqrt of the sum of the squared k x k minors (no SVD, no inverse)."""
+    from itertools import combinations
+
+    A = np.atleast_2d(np.asarray(A, dtype=float))
+    if A.shape[0] > A.shape[1]:
+        A = A.T
+    k = A.shape[0]
+    return float(np.sqrt(sum(np.linalg.det(A[:, list(cols)]) ** 2
+                             for cols in combinations(range(A.shape[1]), k))))

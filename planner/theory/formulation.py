@@ -24,8 +24,10 @@ batch of one.
 Indices (36) and (38): the paper leaves ``|.|`` undefined and (36) lacks a transpose. Here
 ``I(A) = 1 / prod(singular values of A)`` over the smaller dimension of A, i.e.
 ``det(A A^T)^(-1/2)`` or ``det(A^T A)^(-1/2)``, with A = J_m^+ J_e (selected components) for (36)
-and A = H_p^-1 H_pq for (38). Both depend on units and on the base parametrization (Euler
-angles here), unlike (13), (14) and null(H_pq), which are invariant.
+and A = H_p^-1 H_pq for (38); infinite where A is rank deficient by the same ``RANK_RTOL`` (the
+rank its null space and pseudo-inverse see), not 1 / (rounding noise). Both depend on units
+and on the base parametrization (Euler angles here), unlike (13), (14) and null(H_pq), which
+are invariant.
 """
 
 from __future__ import annotations
@@ -180,25 +182,32 @@ def vibration_suppression(H_pq: np.ndarray, dp: np.ndarray, xi: np.ndarray, G: n
     return H_pinv @ (np.asarray(G, dtype=float) @ np.asarray(dp, dtype=float)) + null, null
 
 
-def inverse_product(singular_values: np.ndarray) -> np.ndarray:
-    """1 / prod over the last axis (batched); inf where a singular value is zero."""
-    product = np.prod(np.asarray(singular_values, dtype=float), axis=-1)
-    safe = np.where(product > 0, product, 1.0)
-    return np.where(product > 0, 1.0 / safe, np.inf)
+def inverse_product(singular_values: np.ndarray, rtol: float = RANK_RTOL) -> np.ndarray:
+    """1 / prod over the last axis (batched); inf where the values are rank deficient as
+    ``null_space`` and ``pinv`` count it: a value at most ``rtol`` times the largest (or all
+    zero, or none)."""
+    s = np.asarray(singular_values, dtype=float)
+    if s.shape[-1] == 0:
+        return np.full(s.shape[:-1], np.inf)
+    product = np.prod(s, axis=-1)
+    largest = s.max(axis=-1)
+    deficient = np.any(s <= rtol * largest[..., None], axis=-1) | ~(product > 0)
+    return np.where(deficient, np.inf, 1.0 / np.where(deficient, 1.0, product))
 
 
-def product_index_batch(A: np.ndarray) -> np.ndarray:
+def product_index_batch(A: np.ndarray, rtol: float = RANK_RTOL) -> np.ndarray:
     """1 / prod(singular values of A_i) over the smaller dimension, for a stack of matrices;
-    inf where one is zero or a matrix is empty."""
+    inf where A_i is rank deficient (``inverse_product``) or empty."""
     A = np.asarray(A, dtype=float)
     if A.shape[-1] == 0 or A.shape[-2] == 0:
         return np.full(A.shape[:-2], np.inf)
-    return inverse_product(np.linalg.svd(A, compute_uv=False))
+    return inverse_product(np.linalg.svd(A, compute_uv=False), rtol)
 
 
-def product_index(A: np.ndarray) -> float:
-    """1 / prod(singular values of A) over its smaller dimension; inf when one is zero."""
-    return float(product_index_batch(np.atleast_2d(np.asarray(A, dtype=float))[None])[0])
+def product_index(A: np.ndarray, rtol: float = RANK_RTOL) -> float:
+    """1 / prod(singular values of A) over its smaller dimension; inf when A is rank
+    deficient (a singular value at most ``rtol`` times the largest)."""
+    return float(product_index_batch(np.atleast_2d(np.asarray(A, dtype=float))[None], rtol)[0])
 
 
 @dataclass(frozen=True)
@@ -237,7 +246,8 @@ def compensability_batch(J_m: np.ndarray, J_e: np.ndarray, rtol: float = RANK_RT
     scale = np.linalg.norm(J_e, axis=(-2, -1))
     residual = np.where(scale > 0, np.linalg.norm(J_e - J_m @ A, axis=(-2, -1))
                         / np.where(scale > 0, scale, 1.0), 0.0)
-    return CompensabilityBatch(product_index_batch(A), residual <= range_rtol, residual, -A)
+    return CompensabilityBatch(product_index_batch(A, rtol), residual <= range_rtol, residual,
+                               -A)
 
 
 def compensability(J_q: np.ndarray, J_p: np.ndarray, rows: np.ndarray,
@@ -249,17 +259,18 @@ def compensability(J_q: np.ndarray, J_p: np.ndarray, rows: np.ndarray,
                           float(batch.residual[0]), batch.compensation[0])
 
 
-def coupling_index_batch(H_p: np.ndarray, H_pq: np.ndarray) -> np.ndarray:
+def coupling_index_batch(H_p: np.ndarray, H_pq: np.ndarray, rtol: float = RANK_RTOL
+                         ) -> np.ndarray:
     """Dynamic-coupling index (38) over stacks of H_p (k x m x m) and H_pq (k x m x n)."""
-    return product_index_batch(np.linalg.solve(H_p, H_pq))
+    return product_index_batch(np.linalg.solve(H_p, H_pq), rtol)
 
 
-def coupling_index(H_p: np.ndarray, H_pq: np.ndarray) -> float:
+def coupling_index(H_p: np.ndarray, H_pq: np.ndarray, rtol: float = RANK_RTOL) -> float:
     """Dynamic-coupling index (38): 1 / prod(singular values of H_p^-1 H_pq)."""
     H_p, H_pq = np.atleast_2d(H_p), np.atleast_2d(H_pq)
     if H_p.size == 0:
         return float("inf")
-    return float(coupling_index_batch(H_p[None], H_pq[None])[0])
+    return float(coupling_index_batch(H_p[None], H_pq[None], rtol)[0])
 
 
 def null_space_dimension_batch(A: np.ndarray, rtol: float = RANK_RTOL) -> np.ndarray:

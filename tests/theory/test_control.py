@@ -6,7 +6,7 @@ import json
 
 import numpy as np
 import pytest
-from support import PROBLEMS
+from support import PROBLEMS, passive_momentum
 
 import planner
 from planner.cli import main, parse_gain
@@ -50,26 +50,43 @@ def test_law_damps_faster_than_holding_still(vibrating_runs):
 
 
 def test_null_space_motion_is_free(vibrating_runs):
-    """Adding (E - H_pq^+ H_pq) xi leaves the coupling momentum exactly unchanged (at every
-    state) and the decay rate unchanged within 15% (the spaces are orthogonal only
-    instantaneously: H_pq changes as the arm moves)."""
+    """Adding (E - H_pq^+ H_pq) xi gives the base no momentum at any state of the run (the
+    momentum conjugate to the base, by differences of Pinocchio's kinetic energy: <= 4.9e-16
+    of |H_pq| |xi|, measured; bound 1e-14) and leaves the decay rate unchanged within 15% (the
+    spaces are orthogonal only instantaneously: H_pq changes as the arm moves)."""
     system, runs = vibrating_runs
     with_xi, without = runs["law+xi"], runs["law"]
     dyn = NumericDynamics(system)
-    scale = np.linalg.norm(dyn.mass_matrix(system.full_configuration([0.0], [0.0, 0.0])))
-    assert with_xi.coupling_null.max() < 1e-12 * scale * 0.45
+    G, xi, rest = gain_matrix(20.0, 1), np.array([0.4, -0.2]), np.zeros(1)
+    worst = 0.0
+    for i in range(0, len(with_xi.t), 10):
+        p, q = with_xi.p[i], with_xi.q[i]
+        x = system.full_configuration(p, q)
+        _, null = command(system, dyn, p, q, np.zeros(1), G, xi)
+        scale = np.linalg.norm(dyn.mass_matrix(x)[np.ix_(system.passive_index,
+                                                            system.active_index)])
+        momentum = passive_momentum(system, x, system.full_configuration(rest, null))
+        worst = max(worst, float(np.abs(momentum).max()) / (scale * np.linalg.norm(xi)))
+        assert np.linalg.norm(null) > 0.05 * np.linalg.norm(xi)
+    assert worst < 1e-14
     assert with_xi.decay_rate() == pytest.approx(without.decay_rate(), rel=0.15)
     assert np.abs(with_xi.q[-1] - without.q[-1]).max() > 0.1  # xi did move the arm
-    # the command itself: the null part changes q' but not H_pq q'
-    p, q = np.array([0.01]), np.array([0.3, -0.5])
-    G = gain_matrix(20.0, 1)
+
+
+def test_command_gives_the_coupling_momentum_G_dp():
+    """The command (32) at one state of the 2R arm: with the base at rest, the base's momentum
+    (Pinocchio's kinetic energy, not H_pq H_pq^+) is G dp with or without the null-space part
+    (2.8e-16 relative, measured; bound 5e-15); the null part moves the arm."""
+    system = build_system(planner.load_case(VIBRATING))
+    dyn = NumericDynamics(system)
+    p, q, rest = np.array([0.01]), np.array([0.3, -0.5]), np.zeros(1)
+    x, G = system.full_configuration(p, q), gain_matrix(20.0, 1)
     full, null = command(system, dyn, p, q, np.zeros(1), G, np.array([0.4, -0.2]))
     base, _ = command(system, dyn, p, q, np.zeros(1), G, np.zeros(2))
-    H_pq = dyn.mass_matrix(system.full_configuration(p, q))[np.ix_(system.passive_index,
-                                                                   system.active_index)]
     assert np.linalg.norm(null) > 0.1
-    np.testing.assert_allclose(H_pq @ full, H_pq @ base, atol=1e-14)
-    np.testing.assert_allclose(H_pq @ base, G @ p, atol=1e-14)  # L_m = G dp (full row rank)
+    for rates in (full, base):
+        momentum = passive_momentum(system, x, system.full_configuration(rest, rates))
+        np.testing.assert_allclose(momentum, G @ p, rtol=5e-15)
 
 
 def test_gain_forms():

@@ -5,10 +5,14 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 import pytest
+import scipy.linalg
 from support import (
     ALL_SYSTEMS,
     computed_torque_step,
     get_system,
+    kinetic_mass_matrix,
+    minor_volume,
+    passive_momentum,
     random_state,
     reference_system,
     rk4,
@@ -51,33 +55,123 @@ def test_generalized_inertia_and_jacobian_predict_forward_dynamics(name, rng):
 
 
 @pytest.mark.parametrize("name", ALL_SYSTEMS)
-def test_formulation_matrices_against_numpy(name, rng):
-    """R (24), coupling map (37) and (32) against numpy on Pinocchio's crba."""
+def test_R_gives_the_torques_that_cancel_a_passive_force(name, rng):
+    """(24) by forward dynamics: from the active rows of (1), a passive force dF_p changes the
+    joint accelerations by -H^-1 R dF_p, so adding the joint torques R dF_p cancels it
+    exactly (at any state, with any torques and end-point wrench), and R is the only matrix
+    that does (the torque-to-acceleration map H^-1 is invertible). pin.aba, not the formula:
+    the cancelled change is <= 4e-12 of the uncancelled one (measured, long_reach_6r)."""
+    system = get_system(name)
+    model, data, f = system.model, system.model.createData(), fm.Formulation.of(system)
+    for _ in range(5):
+        p, q, pd, qd = random_state(system, rng)
+        x, v = system.full_configuration(p, q), system.full_configuration(pd, qd)
+        tau = 5 * rng.normal(size=model.nv)
+        fext = wrench_to_fext(system, data, x, 3 * rng.normal(size=6))
+        dF = 10 * rng.normal(size=system.m)
+        R = np.array(f.R(p, q))
+        base = _joint_accelerations(system, data, x, v, tau, fext, 0.0, 0.0)
+        moved = _joint_accelerations(system, data, x, v, tau, fext, dF, 0.0)
+        cancelled = _joint_accelerations(system, data, x, v, tau, fext, dF, R @ dF)
+        change = np.abs(moved - base).max()
+        assert change > 1e-3
+        np.testing.assert_allclose(cancelled, base, rtol=0, atol=4e-11 * change)
+
+
+def _joint_accelerations(system, data, x, v, tau, fext, extra_p, extra_q):
+    """q'' by pin.aba under ``tau`` plus passive forces ``extra_p`` and joint torques
+    ``extra_q``."""
+    t = np.array(tau, dtype=float)
+    t[system.passive_index] += extra_p
+    t[system.active_index] += extra_q
+    return pin.aba(system.model, data, x, v, t, fext)[system.active_index].copy()
+
+
+@pytest.mark.parametrize("name", ALL_SYSTEMS)
+def test_coupling_map_is_the_passive_response_at_rest(name, rng):
+    """(37) by forward dynamics: at rest, with the passive forces balancing gravity, any joint
+    torques accelerate the passive coordinates by p'' = -H_p^-1 H_pq q'' (the passive rows of
+    (1)); the joint accelerations span R^n, so this fixes the map. pin.aba: agreement to
+    <= 1e-14 of p'' (measured)."""
     system = get_system(name)
     model, data, f = system.model, system.model.createData(), fm.Formulation.of(system)
     P, Q = system.passive_index, system.active_index
-    p, q, _, _ = random_state(system, rng)
-    x = system.full_configuration(p, q)
-    M = pin.crba(model, data, x)
-    M = np.triu(M) + np.triu(M, 1).T
-    H_p, H_pq = M[np.ix_(P, P)], M[np.ix_(P, Q)]
-    np.testing.assert_allclose(np.array(f.R(p, q)), H_pq.T @ np.linalg.inv(H_p), atol=1e-9)
-    np.testing.assert_allclose(np.array(f.coupling_map(p, q)), -np.linalg.inv(H_p) @ H_pq,
-                               atol=1e-9)
-    dp, xi, gain = rng.normal(size=system.m), rng.normal(size=system.n), 1.7
-    command, _ = fm.vibration_suppression(H_pq, dp, xi, gain * np.eye(system.m))
-    pinv = np.linalg.pinv(H_pq)
-    expected = gain * pinv @ dp + (np.eye(system.n) - pinv @ H_pq) @ xi
-    np.testing.assert_allclose(command, expected, rtol=0, atol=1e-10 * np.abs(expected).max())
-    # the null-space part carries no coupling momentum (20)
-    null_part = fm.vibration_suppression(H_pq, 0 * dp, xi, gain * np.eye(system.m))[0]
-    scale = np.linalg.norm(H_pq, 2) * np.linalg.norm(xi)
-    np.testing.assert_allclose(H_pq @ null_part, 0.0, atol=1e-12 * scale)
+    zero = np.zeros(model.nv)
+    for _ in range(5):
+        p, q, _, _ = random_state(system, rng)
+        x = system.full_configuration(p, q)
+        tau = pin.rnea(model, data, x, zero, zero).copy()  # gravity held
+        tau[Q] += 5 * rng.normal(size=system.n)
+        a = pin.aba(model, data, x, zero, tau).copy()
+        coupling = np.array(f.coupling_map(p, q))
+        np.testing.assert_allclose(coupling @ a[Q], a[P], rtol=0,
+                                   atol=1e-13 * np.abs(a[P]).max())
+
+
+@pytest.mark.parametrize("name", ALL_SYSTEMS)
+def test_vibration_command_gives_the_coupling_momentum_G_dp(name, rng):
+    """(32) as physics: with the base at rest and the joints at the command's rates, the
+    momentum conjugate to the passive coordinates (the coupling momentum (20)), measured by
+    differences of Pinocchio's kinetic energy, is G dp (H_pq has full row rank here) for a
+    non-symmetric G; the null-space part carries none and is the orthogonal projection of xi
+    on the momentum's null space (scipy's SVD of the kinetic-energy H_pq), and without xi the
+    command is the least-norm rates with that momentum. Measured: <= 2.1e-13 of |H_pq| |q'_c|
+    (macro_mini), projections <= 4.2e-12 of |xi| (spatial_7dof)."""
+    system = get_system(name)
+    P, Q = system.passive_index, system.active_index
+    rest = np.zeros(system.m)
+    for _ in range(3):
+        p, q, _, _ = random_state(system, rng)
+        x = system.full_configuration(p, q)
+        H_pq = kinetic_mass_matrix(system, x)[np.ix_(P, Q)]
+        assert np.linalg.matrix_rank(H_pq) == system.m
+        G = rng.normal(size=(system.m, system.m))
+        dp, xi = 0.1 * rng.normal(size=system.m), rng.normal(size=system.n)
+        command, null = fm.vibration_suppression(H_pq, dp, xi, G)
+        least, _ = fm.vibration_suppression(H_pq, dp, 0 * xi, G)
+        scale = np.linalg.norm(H_pq, 2)
+        momentum = passive_momentum(system, x, system.full_configuration(rest, command))
+        np.testing.assert_allclose(momentum, G @ dp, rtol=0,
+                                   atol=2e-12 * scale * np.linalg.norm(command))
+        momentum = passive_momentum(system, x, system.full_configuration(rest, null))
+        np.testing.assert_allclose(momentum, 0.0, atol=2e-12 * scale * np.linalg.norm(xi))
+        Z = scipy.linalg.null_space(H_pq)
+        np.testing.assert_allclose(null, Z @ (Z.T @ xi), atol=4e-11 * np.linalg.norm(xi))
+        np.testing.assert_allclose(Z.T @ least, 0.0, atol=4e-11 * np.linalg.norm(least))
+
+
+@pytest.mark.parametrize("name", ALL_SYSTEMS)
+def test_reaction_null_space_carries_no_passive_momentum(name, rng):
+    """(29)-(30): joint rates along the reaction null space (from the CasADi H_pq and the
+    SVD) give the base, held at rest, no momentum (differences of Pinocchio's kinetic energy:
+    <= 6.3e-15 of |H_pq|, measured); unit rates orthogonal to it give it at least
+    sigma_min(H_pq); its dimension is n - m (full row rank; none left when m >= n)."""
+    system = get_system(name)
+    P, Q = system.passive_index, system.active_index
+    rest = np.zeros(system.m)
+    for _ in range(3):
+        p, q, _, _ = random_state(system, rng)
+        x = system.full_configuration(p, q)
+        _, H_pq, _ = _blocks(system, p, q)
+        rns = fm.reaction_null_space(H_pq)
+        assert rns.dimension == max(system.n - system.m, 0)
+        scale = np.linalg.norm(H_pq, 2)
+        for z in rns.basis.T[:rns.dimension]:
+            momentum = passive_momentum(system, x, system.full_configuration(rest, z))
+            np.testing.assert_allclose(momentum, 0.0, atol=6e-14 * scale)
+        complement = scipy.linalg.orth(np.eye(system.n) - rns.projector)
+        sigma_min = np.linalg.svd(kinetic_mass_matrix(system, x)[np.ix_(P, Q)],
+                                  compute_uv=False).min()
+        for w in complement.T:
+            momentum = passive_momentum(system, x, system.full_configuration(rest, w))
+            assert np.linalg.norm(momentum) >= (1 - 1e-9) * sigma_min
 
 
 @pytest.mark.parametrize("name", ["planar_3r", "flexible_2r", "spatial_7dof", "long_reach_6r"])
 def test_coupling_force_is_rate_of_coupling_momentum(name, rng):
-    """(21) F_m = d/dt L_m with L_m = H_pq q' (20), by central differences along a path."""
+    """(21) F_m = d/dt L_m with L_m = H_pq q' (20), along a path, by central differences
+    extrapolated (Richardson, fourth order): their error is <= 4.5e-13 of |F_m| (measured, h =
+    1e-3; the plain central difference at h = 1e-5 has 2e-10)."""
     system = reference_system(name)
     f = fm.Formulation.of(system)
     p0, q0, pd, qd = random_state(system, rng)
@@ -87,10 +181,13 @@ def test_coupling_force_is_rate_of_coupling_momentum(name, rng):
         p, q, qd_t = p0 + pd * t, q0 + qd * t + 0.5 * qdd * t**2, qd + qdd * t
         return np.array(f.coupling_momentum(p, q, qd_t)).ravel()
 
-    h = 1e-5
-    rate = (L_m(h) - L_m(-h)) / (2 * h)
+    def central(h):
+        return (L_m(h) - L_m(-h)) / (2 * h)
+
+    h = 1e-3
+    rate = (4 * central(h / 2) - central(h)) / 3
     F_m = np.array(f.coupling_force(p0, q0, pd, qd, qdd)).ravel()
-    np.testing.assert_allclose(F_m, rate, rtol=1e-6, atol=1e-6)
+    np.testing.assert_allclose(F_m, rate, rtol=0, atol=5e-12 * np.abs(F_m).max())
 
 
 def _base_drift(system, q0, direction, horizon, coordinates):
@@ -243,24 +340,80 @@ def test_compensation_cancels_end_point_error_when_range_condition_holds():
     assert comp.holds and err1 < 1e-2 * raw1
 
 
-def test_indices_are_inverse_products_of_singular_values(rng):
-    """(36), (38) as defined: det(A A^T)^(-1/2) over the smaller dimension of A."""
+def test_product_index_is_a_determinant_and_infinite_at_a_rank_drop(rng):
+    """I(A) = det(A A^T)^(-1/2) over the smaller dimension of A (Cauchy-Binet's minors too);
+    a rank-deficient A (rank 2 of 3, its third singular value rounding noise ~1e-17 of the
+    largest) is infinite, as for its null space and pseudo-inverse, not 1 / noise."""
     wide = rng.normal(size=(2, 5))
-    tall = wide.T
     expected = 1 / np.sqrt(np.linalg.det(wide @ wide.T))
     assert fm.product_index(wide) == pytest.approx(expected, rel=1e-12)
-    assert fm.product_index(tall) == pytest.approx(expected, rel=1e-12)
+    assert fm.product_index(wide.T) == pytest.approx(expected, rel=1e-12)
+    assert fm.product_index(wide) == pytest.approx(1 / minor_volume(wide), rel=1e-12)
     assert fm.product_index(np.zeros((2, 3))) == float("inf")
+    deficient = rng.normal(size=(3, 2)) @ rng.normal(size=(2, 3))
+    s = np.linalg.svd(deficient, compute_uv=False)
+    assert 0 < s[-1] < fm.RANK_RTOL * s[0]  # not an exact zero: what used to give ~1e16
+    assert fm.product_index(deficient) == float("inf")
+    assert fm.null_space(deficient).dimension == 1
+    batch = fm.product_index_batch(np.stack([deficient, rng.normal(size=(3, 3))]))
+    assert batch[0] == float("inf") and np.isfinite(batch[1])
+    assert np.isfinite(fm.inverse_product(s[:2]))
+    assert fm.inverse_product(np.array([1.0, fm.RANK_RTOL])) == float("inf")  # at the tolerance
+    assert fm.inverse_product(np.array([1.0, 2 * fm.RANK_RTOL])) == pytest.approx(
+        0.5 / fm.RANK_RTOL)
 
-    system = reference_system("flexible_2r")
-    p, q = np.zeros(1), np.array([0.2, 0.5])
-    H_p, H_pq, _ = _blocks(system, p, q)
-    C = np.linalg.solve(H_p, H_pq)  # 1 x 2
-    assert fm.coupling_index(H_p, H_pq) == pytest.approx(1 / np.linalg.norm(C), rel=1e-12)
-    J_p, J_q = (np.array(j) for j in EquationsOfMotion.of(system).jacobians(p, q))
-    A = np.linalg.solve(J_q[:2], J_p[:2])  # J_m square here: J_m^+ = J_m^-1
-    comp = fm.compensability(J_q, J_p, system.component_rows)
-    assert comp.index == pytest.approx(1 / np.linalg.norm(A), rel=1e-10)
+
+def _crba_blocks(system, p, q):
+    M = pin.crba(system.model, system.model.createData(), system.full_configuration(p, q))
+    M = np.triu(M) + np.triu(M, 1).T
+    P, Q = system.passive_index, system.active_index
+    return M[np.ix_(P, P)], M[np.ix_(P, Q)]
+
+
+@pytest.mark.parametrize("name", ALL_SYSTEMS)
+def test_coupling_index_against_minors_and_the_papers_determinant(name, rng):
+    """(38) against constructions that share nothing with the code's SVD of H_p^-1 H_pq:
+    Cauchy-Binet, prod sv(H_p^-1 H_pq) = sqrt(sum of the squared m x m minors of H_pq) / det H_p
+    (m <= n; crba, no inverse, no SVD), to 1e-12 (measured <= 6e-14); and for m = n the paper's
+    literal 1 / |H_p^-1 H_pq H_pq^T H_p^-T|^(1/2), |.| the determinant, to 1e-6 (measured
+    3.2e-7 on long_reach_6r, where that product has a condition number up to 7e12; <= 6e-12
+    elsewhere)."""
+    system = get_system(name)
+    assert system.m <= system.n
+    for _ in range(3):
+        p, q, _, _ = random_state(system, rng)
+        H_p, H_pq = _crba_blocks(system, p, q)
+        index = fm.coupling_index(*_blocks(system, p, q)[:2])
+        assert index == pytest.approx(np.linalg.det(H_p) / minor_volume(H_pq), rel=1e-12)
+        if system.m == system.n:
+            C = np.linalg.solve(H_p, H_pq)
+            assert index == pytest.approx(np.linalg.det(C @ C.T) ** -0.5, rel=1e-6)
+
+
+@pytest.mark.parametrize("name", ALL_SYSTEMS)
+def test_compensability_index_against_minors_and_the_papers_determinant(name, rng):
+    """(36) with A = J_m^+ J_e, J_m^+ from the normal equations J_m^T (J_m J_m^T)^-1 (J_m has
+    full row rank here), not the SVD: 1 / prod sv(A) = 1 / Cauchy-Binet's minors of A, to
+    2e-10 (measured <= 1.4e-11 over 30 states, free_joint_3r); for m = n the paper's literal
+    1 / |A A^T|^(1/2), the determinant, to 2e-10 (measured <= 1.7e-11, long_reach_6r); and
+    where A is rank deficient (planar_3r: two rows, three passive coordinates, so rank <= 2 of
+    3; the code's index used to be ~8e15 there), infinite, with minors <= RANK_RTOL |A|^k."""
+    system = get_system(name)
+    rows = system.component_rows
+    for _ in range(3):
+        p, q, _, _ = random_state(system, rng)
+        J_p, J_q = (np.array(j) for j in EquationsOfMotion.of(system).jacobians(p, q))
+        J_m, J_e = J_q[rows], J_p[rows]
+        A = J_m.T @ np.linalg.solve(J_m @ J_m.T, J_e)
+        index = fm.compensability(J_q, J_p, rows).index
+        volume, k = minor_volume(A), min(A.shape)
+        if name == "planar_3r":
+            assert index == float("inf")
+            assert volume <= fm.RANK_RTOL * np.linalg.norm(A) ** k
+            continue
+        assert index == pytest.approx(1 / volume, rel=2e-10)
+        if system.m == system.n:
+            assert index == pytest.approx(np.linalg.det(A @ A.T) ** -0.5, rel=2e-10)
 
 
 @pytest.mark.parametrize("name", ["planar_3r", "spatial_7dof"])
