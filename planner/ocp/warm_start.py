@@ -47,7 +47,7 @@ def warm_start(problem: PlanningProblem, transcription: Transcription, spec, q_g
              (problem.q_start, q_goal, problem.p_start, problem.pd_start)))
     if key not in cache:
         law = reactionless_path(problem.system, problem.q_start, q_goal, problem.p_start, T,
-                                null_space=spec.null_space, gain=spec.gain, rtol=1e-7)
+                                null_space=spec.null_space, gain=spec.gain)
         cache[key] = (law, passive_motion(problem, law.path, T))
     law, passive = cache[key]
     info.update({"gain": spec.gain, **law.describe()})

@@ -9,13 +9,20 @@ otherwise. The attitude-only constraint is nonholonomic and this simple steering
 short of the goal: the path is then finished straight to the goal (the arm comes to rest where
 the law stalled, then moves straight; the time is split in proportion to the square roots of
 the two lengths, which equalizes their peak accelerations), and how far the reactionless part
-got is reported. A goal is *reactionlessly reachable* when the law ends within
-``REACH_TOLERANCE`` of it.
+got is reported (``planner compare`` chooses the split itself, within the limits). A goal is
+*reactionlessly reachable* when the law ends within ``REACH_TOLERANCE`` of it (2-norm; the rest
+is snapped). The law is integrated at ``LAW_RTOL`` wherever it runs (the warm start and
+``planner compare``), so both see the same path and the same verdict. ``REACH_TOLERANCE`` is
+above the law's error: its integration error at ``LAW_RTOL`` is at most 6e-11 rad over
+problems/ (against rtol 1e-13), and on ``planar_3r_reactionless``, whose goal a constant xi
+reaches along the attitude-only null space, this steering law stops 1.12e-6 rad away at every
+rtol from 1e-8 to 1e-12: the nonholonomic constraint, not the integration (its distance from
+the goal lies along the constrained direction).
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -23,7 +30,8 @@ from planner.integrate import CubicSpline, dopri5
 from planner.model.numeric import NumericDynamics
 from planner.theory import formulation as fm
 
-REACH_TOLERANCE = 1e-6
+LAW_RTOL = 1e-10  # the law's integration tolerance, wherever it runs (warm start, compare)
+REACH_TOLERANCE = 1e-5  # rad: see the module docstring
 
 
 @dataclass(frozen=True)
@@ -123,15 +131,40 @@ class ReactionlessPath:
     """The reactionless law's path toward the goal, finished straight if it stalled."""
 
     null_space: str  # full | attitude
-    path: JointPath | PathSequence
+    path: JointPath | PathSequence  # the law's path, or its default split with the finish
     end: np.ndarray  # where the reactionless part ended
     remaining: float  # |q_goal - end|
     progress: float  # 1 - remaining / |q_goal - q_start|
     reached: bool  # reactionlessly reachable: remaining <= REACH_TOLERANCE
+    samples: np.ndarray | None = None  # the law's part (rows), from the start to ``end``
+    goal: np.ndarray | None = None
 
     def describe(self) -> dict:
         return {"null_space": self.null_space, "reached": self.reached,
                 "remaining": self.remaining, "progress": self.progress}
+
+    @property
+    def law_length(self) -> float:
+        """Length of the law's part (0 when it stalled at the start)."""
+        return 0.0 if self.samples is None else JointPath(self.samples, 1.0).length
+
+    @property
+    def default_share(self) -> float:
+        """The share of T the default split gives the law's part (a stalled law): in proportion
+        to the square roots of the two lengths, which equalizes their peak accelerations."""
+        law = self.law_length
+        if self.reached or law < 1e-9:
+            return 1.0 if self.reached else 0.0
+        return float(np.sqrt(law) / (np.sqrt(law) + np.sqrt(self.remaining)))
+
+    def finished(self, share: float) -> JointPath | PathSequence:
+        """A stalled law's part over ``share`` of T (the arm rests where it stalled), then
+        straight to the goal over the rest; all of T straight when it stalled at the start."""
+        T = self.path.duration
+        if self.law_length < 1e-9:
+            return straight_path(self.samples[0], self.goal, T)
+        return PathSequence((JointPath(self.samples, T * share),
+                             straight_path(self.end, self.goal, T * (1.0 - share))))
 
 
 def default_null_space(system) -> str:
@@ -151,7 +184,7 @@ def null_space_projector(system, dyn: NumericDynamics, p: np.ndarray, q: np.ndar
 
 def reactionless_path(system, q_start, q_goal, p_start, duration: float, *,
                       null_space: str | None = None, gain: float = 2.0,
-                      rtol: float = 1e-10) -> ReactionlessPath:
+                      rtol: float = LAW_RTOL) -> ReactionlessPath:
     """Integrate (30) toward the goal; finish straight if it stalls (see the module docstring)."""
     kind = null_space or default_null_space(system)
     if kind == "attitude" and not system.attitude_null_space_defined:
@@ -175,17 +208,12 @@ def reactionless_path(system, q_start, q_goal, p_start, duration: float, *,
     reached = remaining <= REACH_TOLERANCE
     progress = 1.0 - remaining / distance if distance > 0 else 1.0
     if reached:
-        samples[-1] = q_goal
-        path = JointPath(samples, duration)
-    else:
-        law_part = JointPath(samples, 1.0)
-        if law_part.length < 1e-9:  # stalled at the start
-            path = straight_path(q_start, q_goal, duration)
-        else:
-            share = np.sqrt(law_part.length) / (np.sqrt(law_part.length) + np.sqrt(remaining))
-            path = PathSequence((JointPath(samples, duration * share),
-                                 straight_path(end, q_goal, duration * (1 - share))))
-    return ReactionlessPath(kind, path, end, remaining, progress, reached)
+        samples[-1] = q_goal  # the last <= REACH_TOLERANCE snapped
+    law = ReactionlessPath(kind, JointPath(samples, duration), end, remaining, progress,
+                           reached, samples, q_goal)
+    if reached:
+        return law
+    return replace(law, path=law.finished(law.default_share))
 
 
 SAMPLES = 400

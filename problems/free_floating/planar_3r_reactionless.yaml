@@ -1,7 +1,7 @@
 # Planar free-floating 3R with a goal the arm can reach without turning the satellite: the goal
 # is where the attitude-only reactionless law (30), q' = (E - A^+ A) xi with the constant
 # xi = (0.6, -0.4, 0.5) rad/s, takes the arm from q = 0 in 1.5 s (A: the attitude row of
-# H_p^-1 H_pq; tests/test_solver.py recomputes it). The planned motion must end with the
+# H_p^-1 H_pq; tests/ocp/test_pipeline.py recomputes it). The planned motion must end with the
 # satellite's attitude unchanged, as replayed.
 name: planar_3r_reactionless
 model:
