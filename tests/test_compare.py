@@ -8,13 +8,23 @@ import numpy as np
 import pytest
 from support import PROBLEMS
 
+from planner.bench.solve import _headline_row
 from planner.case import load_case
 from planner.cli import main
-from planner.compare import MOTIONS, _violation_text, compare, limit_violations, table
+from planner.compare import (
+    MOTIONS,
+    _violation_text,
+    compare,
+    limit_violations,
+    peak_limit_ratio,
+    table,
+)
 from planner.integrate import dopri5
+from planner.jsonio import dumps
 from planner.model.numeric import NumericDynamics
 from planner.model.urdf import build_system
-from planner.theory.reactionless import null_space_projector
+from planner.replay.simulate import replay_motion
+from planner.theory.reactionless import null_space_projector, reactionless_path
 
 REACTIONLESS = PROBLEMS / "flexible_base/flexible_2r_reactionless.yaml"
 METRICS = {"replay_deviation", "base_attitude_change", "max_reaction_force",
@@ -43,18 +53,33 @@ def test_case_goal_lies_on_the_reactionless_curve():
     assert case.objective.weights()["base_reaction"].moment == 1.0
 
 
+def _distance_to_polyline(points, polyline):
+    """Each point's distance to the nearest segment of a polyline (rows)."""
+    a, ab = polyline[:-1], np.diff(polyline, axis=0)
+    out = []
+    for x in points:
+        s = np.clip(np.sum((x - a) * ab, axis=1) / np.sum(ab**2, axis=1), 0.0, 1.0)
+        out.append(np.linalg.norm(a + s[:, None] * ab - x, axis=1).min())
+    return np.array(out)
+
+
 def test_optimized_plan_reproduces_the_reactionless_path(reactionless_comparison):
     """With base_reaction (the moment about the base), the optimized joint path lies on the
-    one-dimensional reaction null space curve, and both leave the replayed base reaction
-    several orders of magnitude below the quintic baseline's."""
+    one-dimensional reaction null space curve: within 4.6e-8 rad of the law's path (measured,
+    against 2000 chords of it, whose own error is < 3e-9; the old bound, 1e-2 of the length,
+    was 1.5e-2 rad), and both leave the replayed base reaction several orders of magnitude
+    below the quintic baseline's."""
     c = reactionless_comparison
     law = c.motions["reactionless"]
-    assert law.info["law"]["reached"]
-    curve = law.replay.fine["q"]
+    assert law.info["law"]["reached"] and law.info["reached"]
+    assert law.info["stalled_at"] is None and law.info["finish"] is None
+    assert law.info["note"].startswith("reaches the goal")
+    problem = c.plan.problem
+    path = reactionless_path(problem.system, problem.q_start, problem.q_goal, problem.p_start,
+                             c.plan.duration).path
+    curve = path(np.linspace(0.0, c.plan.duration, 2001))[0]
     plan_q = c.motions["optimized"].replay.fine["q"]
-    distance = np.array([np.linalg.norm(curve - q, axis=1).min() for q in plan_q])
-    length = np.sum(np.linalg.norm(np.diff(curve, axis=0), axis=1))
-    assert distance.max() < 1e-2 * length
+    assert _distance_to_polyline(plan_q, curve).max() < 2e-7
     baseline = _moment_integral(c.motions["baseline"])
     assert _moment_integral(c.motions["optimized"]) < 1e-4 * baseline
     assert _moment_integral(c.motions["reactionless"]) < 1e-6 * baseline
@@ -73,6 +98,11 @@ def test_comparison_outputs(tmp_path, capsys):
         assert set(data[name]["metrics"]) >= METRICS
         assert set(data[name]["limit_violations"]) >= {"position", "velocity", "torque"}
     assert data["reactionless"]["law"]["null_space"] == "full"
+    law = data["reactionless"]
+    assert law["reached"] is False and law["progress"] == pytest.approx(0.2819, abs=1e-4)
+    assert set(law["stalled_at"]) == {"t", "q"} and 0 < law["stalled_at"]["t"] < data["duration"]
+    assert law["objective"]["total"] > 0 and not law["limit_violations"]["any"]
+    assert "reactionless law (full null space): stalls 1.36 short" in text
     assert data["optimized"]["status"] == "optimal"
     # the optimized plan beats the baseline on what it optimizes, as replayed
     assert data["optimized"]["metrics"]["residual_vibration_energy"] < \
@@ -148,3 +178,57 @@ def test_animate_command_and_spatial_model(tmp_path):
     sample = skeleton.at(np.zeros(6), np.array([0.0, -0.3, 0.0, -2.0, 0.0, 1.8, 0.8]))
     assert not skeleton.is_planar([sample])
     assert len(sample["segments"]) == 8 and sample["box"].shape == (8, 3)
+
+
+@pytest.fixture(scope="module")
+def stalled_comparisons():
+    return {name: compare(load_case(PROBLEMS / f"flexible_base/{name}.yaml"))
+            for name in ("flexible_2r", "flexible_2r_vibrating")}
+
+
+def test_a_stalled_law_is_finished_within_the_duration_and_the_limits(stalled_comparisons):
+    """flexible_2r: the law stalls 28% of the way. Its default split (equal peak accelerations)
+    breaks the torque limit by +2.3 N m, which used to be tabulated as its J; the split that
+    keeps the limits (on the replay's fine samples) is taken instead, over the same T, and the
+    arm rests where the law stalled at stalled_at.t, then reaches the goal at T."""
+    c = stalled_comparisons["flexible_2r"]
+    motion, problem, T = c.motions["reactionless"], c.plan.problem, c.plan.duration
+    info = motion.info
+    assert not info["reached"] and info["finish"]["rule"] == "most limit margin"
+    assert not motion.violations["any"] and motion.objective["total"] > 0
+    assert info["finish"]["peak_limit_ratio"] <= 1.0
+    fine = motion.replay.fine
+    assert fine["t"][-1] == pytest.approx(T)
+    np.testing.assert_allclose(fine["q"][-1], problem.q_goal, atol=1e-12)
+    t_stall, q_stall = info["stalled_at"]["t"], info["stalled_at"]["q"]
+    k = int(np.argmin(np.abs(fine["t"] - t_stall)))
+    # at rest there: the nearest fine sample (1.8 ms away) is 1.6e-7 rad and 2.6e-4 rad/s off
+    assert abs(fine["t"][k] - t_stall) <= 0.5 * T / 400
+    assert np.abs(fine["q"][k] - q_stall).max() < 1e-6
+    assert np.abs(fine["qd"][k]).max() < 1e-3
+    law = reactionless_path(problem.system, problem.q_start, problem.q_goal, problem.p_start, T)
+    default = replay_motion(problem.system, law.path, T, problem.p_start, problem.pd_start,
+                            extra=0.0)
+    assert limit_violations(problem, default.fine)["torque"]["excess"] > 2.0
+
+
+def test_column_a_is_not_applicable_where_no_split_keeps_the_limits(stalled_comparisons):
+    """flexible_2r_vibrating: no split of T between the law's path and a straight finish keeps
+    the limits (a scan of 25 splits: each breaks the velocity or the torque limit, the least
+    by 3.7%); (a) has no objective, a note says why, and every table shows n/a."""
+    c = stalled_comparisons["flexible_2r_vibrating"]
+    motion, problem, T = c.motions["reactionless"], c.plan.problem, c.plan.duration
+    assert motion.objective is None and motion.violations["any"]
+    assert "no split of T" in motion.info["note"] and "no objective" in motion.info["note"]
+    law = reactionless_path(problem.system, problem.q_start, problem.q_goal, problem.p_start, T)
+    for share in np.linspace(0.02, 0.98, 25):
+        replay = replay_motion(problem.system, law.finished(share), T, problem.p_start,
+                               problem.pd_start, extra=0.0, rtol=1e-6)
+        assert peak_limit_ratio(problem, replay.fine) > 1.03
+    data = json.loads(dumps(c.as_dict()))
+    assert data["reactionless"]["objective"] is None and data["reactionless"]["note"]
+    for markdown in (False, True):
+        text = table(c, markdown=markdown)
+        j_row = next(line for line in text.splitlines() if "objective J" in line)
+        assert "n/a" in j_row and "no objective" in text
+    assert _headline_row("flexible_2r_vibrating", c).split(" | ")[2] == "n/a"

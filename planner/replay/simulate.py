@@ -120,9 +120,10 @@ def replay(system: PartitionedSystem, traj_active: Trajectory, p0, pd0, *, plan_
 
 
 def replay_motion(system, motion, duration: float, p0, pd0, *, extra: float = 3.0,
-                  samples: int = 400, hold_dt: float = 0.01) -> Replay:
+                  samples: int = 400, hold_dt: float = 0.01, rtol: float = RTOL) -> Replay:
     """Replay any smooth active motion ``motion(t) -> (q, qd, qdd)`` (rows = times), e.g. a
-    reactionless path or the naive quintic baseline: same integrator, same metrics."""
+    reactionless path or the naive quintic baseline: same integrator, same metrics (``rtol``
+    looser than ``RTOL`` only for a search that replays its pick again at ``RTOL``)."""
     dyn = NumericDynamics(system)
     m = system.m
     grid = np.linspace(0.0, duration, samples + 1)
@@ -130,7 +131,7 @@ def replay_motion(system, motion, duration: float, p0, pd0, *, extra: float = 3.
     at = getattr(motion, "at", None) or (lambda t: tuple(a[0] for a in motion(np.array([t]))))
     rhs = dyn.passive_ode(at)
     y0 = np.concatenate([p0, pd0])
-    ys = dopri5(rhs, 0.0, y0, duration, rtol=RTOL, atol=ATOL)(grid) if m else \
+    ys = dopri5(rhs, 0.0, y0, duration, rtol=rtol, atol=ATOL * rtol / RTOL)(grid) if m else \
         np.zeros((len(grid), 0))
     q, qd, qdd = motion(grid)
     fine = _samples(dyn, grid, q, qd, qdd, ys)
