@@ -36,12 +36,14 @@ def test_dopri5_agrees_with_scipy_on_a_nonlinear_system():
 
 
 def test_dopri5_tolerance_controls_the_error():
+    """y' = -y over [0, 5]: the global relative error at the end follows rtol from 1e-4 to
+    1e-10 (measured 1.87, 1.36, 1.15, 1.09 times rtol), within a factor [0.5, 4] of it."""
     def f(t, y):
         return -y
 
-    errors = [abs(dopri5(f, 0.0, [1.0], 5.0, rtol=tol, atol=tol * 1e-3).y_end[0] - np.exp(-5))
-              for tol in (1e-4, 1e-8)]
-    assert errors[1] < 1e-3 * errors[0] or errors[1] < 1e-12
+    for tol in (1e-4, 1e-6, 1e-8, 1e-10):
+        end = dopri5(f, 0.0, [1.0], 5.0, rtol=tol, atol=tol * 1e-3).y_end[0]
+        assert 0.5 * tol < abs(end / np.exp(-5) - 1) < 4 * tol, tol
 
 
 def test_cubic_spline_matches_scipy_clamped_spline():

@@ -61,9 +61,11 @@ def test_simulate_replays_a_written_solution(solved, capsys):
     report = json.loads((out / "simulation.json").read_text())
     assert report["replay_status"] == "consistent"
     assert report["metrics"]["replay_deviation"] < 1e-4
-    # the plan's own torques, open loop through pin.aba, stay close to the planned motion
-    assert report["torque_driven"]["active_deviation"] < 1e-2
-    assert report["torque_driven"]["passive_deviation"] < 1e-3
+    # the plan's own torques (linear between its collocation points), open loop through
+    # pin.aba, stay close to the planned motion: measured 4.6e-4 rad (joints) and 3.95e-5 rad
+    # (base; the plan's residual amplitude is 4.3e-5, its base deflection up to 1.0e-2)
+    assert report["torque_driven"]["active_deviation"] < 1e-3
+    assert report["torque_driven"]["passive_deviation"] < 1e-4
     assert report["residual_vibration"]["hold"]["t"][-1] == pytest.approx(3.0)
 
 

@@ -19,6 +19,7 @@ from planner.ocp.problem import build_problem
 from planner.ocp.transcription import make_transcription
 from planner.ocp.warm_start import initial_guess
 from planner.replay.simulate import replay_motion
+from planner.simulation import open_loop
 from planner.theory.reactionless import null_space_projector, straight_path
 
 FLEX = PROBLEMS / "flexible_base/flexible_2r.yaml"
@@ -37,7 +38,10 @@ def _case(path, **changes):
 def test_reactionless_reachable_goal_keeps_the_satellite_attitude():
     """The goal of planar_3r_reactionless.yaml is the end of the attitude-only law; the plan
     (Hermite-Simpson, 50 intervals) ends with the base attitude unchanged to < 1e-6 rad in its
-    replay."""
+    replay. The goal is checked on end states the plan does not fix: the replay's (the
+    interpolant at T, at rest) and the open-loop one of its torques through pin.aba, which
+    ends 8.5e-5 rad from the goal, 4.4e-5 rad/s from rest, the satellite turned 1.8e-6 rad
+    (measured)."""
     case = load_case(REACHABLE)
     system = build_system(case)
     dyn = NumericDynamics(system)
@@ -51,7 +55,14 @@ def test_reactionless_reachable_goal_keeps_the_satellite_attitude():
     assert plan.status == "optimal" and plan.verified
     assert plan.metrics["replay_deviation"] < 1e-6
     assert plan.metrics["base_attitude_change"] < 1e-6
-    assert plan.metrics["goal_error"] < 1e-9
+    fine = plan.replay.fine
+    assert np.abs(fine["q"][-1] - case.task.goal).max() < 1e-12
+    assert np.abs(fine["qd"][-1]).max() < 1e-12
+    torque_driven = open_loop(plan)
+    assert np.abs(torque_driven["q"][-1] - case.task.goal).max() < 2e-4
+    assert np.abs(torque_driven["qd"][-1]).max() < 1e-4
+    yaw = system.passive_position("base_yaw")
+    assert abs(torque_driven["p"][-1, yaw] - torque_driven["p"][0, yaw]) < 5e-6
 
 
 def test_residual_vibration_beats_the_quintic_baseline():
@@ -229,12 +240,14 @@ def test_operational_goal_is_met_with_the_replayed_base():
 
 
 def test_passive_goal_at_rest():
+    """The free joint ends at its passive goal, at rest, in the replay: measured 7.7e-6 rad
+    and 2.2e-5 rad/s off (the replay deviation is 1.5e-5 rad)."""
     case = load_case(PROBLEMS / "free_joint/free_joint_3r.yaml")
     plan = planner.solve(case, quiet=True)
     assert plan.verified
     p_goal = plan.problem.p_goal
-    assert np.abs(plan.replay.p[-1] - p_goal).max() < 1e-4
-    assert np.abs(plan.replay.pd[-1]).max() < 1e-3
+    assert np.abs(plan.replay.p[-1] - p_goal).max() < 3e-5
+    assert np.abs(plan.replay.pd[-1]).max() < 1e-4
 
 
 def test_sample_and_simulate_api():
@@ -267,15 +280,21 @@ def _planar_momentum(system, p, q, pd, qd) -> np.ndarray:
     return data.hg.vector[[0, 1, 5]].copy()
 
 
-def _knot_momenta(plan) -> np.ndarray:
-    knots = zip(*(plan.knots(k) for k in ("p", "q", "pd", "qd")), strict=True)
-    return np.array([_planar_momentum(plan.problem.system, *row) for row in knots])
+def _replayed_momenta(plan) -> np.ndarray:
+    """[P_x, P_y, L_z] at every sample of the plan's replay (the motion, then the hold)."""
+    system, fine, hold = plan.problem.system, plan.replay.fine, plan.replay.hold
+    motion = zip(*(fine[k] for k in ("p", "q", "pd", "qd")), strict=True)
+    q_T, still = fine["q"][-1], np.zeros(system.n)
+    held = ((p, q_T, pd, still) for p, pd in zip(hold["p"], hold["pd"], strict=True))
+    return np.array([_planar_momentum(system, *row) for row in (*motion, *held)])
 
 
 def test_free_base_plan_keeps_its_momentum():
-    """P1 (free-floating, 50 intervals): with the momentum rows the planned momentum is the start
-    one at every knot, and the replay agrees with the plan better than with velocity defects
-    (measured 1.4e-5 vs 1.1e-4); both reach the same optimum."""
+    """P1 (free-floating, 50 intervals): the replay of the plan, integrated from the base's
+    own dynamics (not the NLP's momentum rows), keeps the start momentum (zero) to 2.5e-8
+    over the motion and the hold (measured; the integrator's rtol is 1e-9), and agrees with the
+    plan better with the momentum rows than with velocity defects (measured 1.4e-5 vs
+    1.1e-4); both reach the same optimum."""
     case = load_case(PROBLEMS / "benchmarks/p1_planar_3r.yaml")
     system = build_system(case)
     problem = build_problem(case, system)
@@ -287,7 +306,7 @@ def test_free_base_plan_keeps_its_momentum():
         plans[conserve] = verify(make_plan(nlp, nlp.solve(guess.pop("w")), guess))
         assert nlp.conserved == ((0, 1, 5) if conserve else ())
     plan = plans[True]
-    np.testing.assert_allclose(_knot_momenta(plan), 0.0, atol=1e-10)  # from rest: zero
+    np.testing.assert_allclose(_replayed_momenta(plan), 0.0, atol=1e-7)  # from rest: zero
     deviation = {k: v.metrics["replay_deviation"] for k, v in plans.items()}
     assert deviation[True] < 0.3 * deviation[False]
     assert plan.objective["total"] == pytest.approx(plans[False].objective["total"], rel=1e-4)
@@ -306,8 +325,8 @@ def test_a_linear_solver_without_its_library_is_bad_input():
 
 
 def test_a_moving_base_keeps_its_start_momentum():
-    """P1 from a drifting, turning base: every knot of the plan has the start momentum (non-zero,
-    set by the constraint bounds), and the replay agrees with the plan."""
+    """P1 from a drifting, turning base: the replay keeps the start momentum (non-zero) to
+    1.5e-8 over the motion and the hold (measured), and agrees with the plan."""
     case = load_case(PROBLEMS / "benchmarks/p1_planar_3r.yaml")
     case.task.passive_start = planner.case.PassiveState(p=[0.1, -0.2, 0.3],
                                                          pd=[0.01, -0.02, 0.03])
@@ -316,8 +335,8 @@ def test_a_moving_base_keeps_its_start_momentum():
     start = _planar_momentum(plan.problem.system, [0.1, -0.2, 0.3], case.task.start,
                              [0.01, -0.02, 0.03], np.zeros(3))
     assert np.abs(start).min() > 1e-2
-    knots = _knot_momenta(plan)
-    np.testing.assert_allclose(knots, np.tile(start, (len(knots), 1)), atol=1e-9)
+    replayed = _replayed_momenta(plan)
+    np.testing.assert_allclose(replayed, np.tile(start, (len(replayed), 1)), atol=1e-7)
 
 
 @pytest.mark.parametrize("path", ["flexible_arm/flexible_arm_2link.yaml",
