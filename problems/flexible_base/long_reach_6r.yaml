@@ -1,6 +1,8 @@
 # Long-reach manipulator: a UR5-like 6R arm on the tip of a flexible boom, modelled as a 6-DOF
-# visco-elastic base under gravity. Soft, lightly damped boom (about 2% of critical damping):
-# its modes lie between about 1.2 and 3 Hz. The boom starts sagged under the arm's weight
+# visco-elastic base under gravity. Soft, lightly damped boom: with the arm locked, its modes
+# (springs and gravity, about the sagged equilibrium) lie between 0.99 and 2.77 Hz at the start
+# and between 0.97 and 2.72 Hz at the goal, damped 1.56 to 3.36% of critical at the start
+# (tests/model/test_system.py computes them). The boom starts sagged under the arm's weight
 # (passive_start: equilibrium) and the motion should leave it as still as possible.
 name: long_reach_6r
 model:

@@ -155,3 +155,49 @@ def test_conserved_momentum_is_conserved(model, expected):
     dropped = [c for c in range(6) if c not in kept and np.abs(h[:, c]).max() > 1e-9 * scale]
     if model.get("gravity", [0.0])[0] != 0.0:
         assert 0 in dropped  # the fall shows in P_x
+
+
+def _locked_arm_modes(system, q, p):
+    """Frequencies [Hz] and damping ratios of the passive coordinates with the arm locked at
+    q, linearized about the equilibrium p: H_p dp'' + D dp' + (K + dg_p/dp) dp = 0, gravity's
+    stiffness dg_p/dp by central differences of pin.rnea (error ~1e-9 relative)."""
+    model, data = system.model, system.model.createData()
+    P, zero = system.passive_index, np.zeros(system.model.nv)
+
+    def gravity(p_):
+        return pin.rnea(model, data, system.full_configuration(p_, q), zero, zero)[P].copy()
+
+    dg = np.column_stack([(gravity(p + 1e-6 * e) - gravity(p - 1e-6 * e)) / 2e-6
+                          for e in np.eye(system.m)])
+    M = pin.crba(model, data, system.full_configuration(p, q))
+    H_p = (np.triu(M) + np.triu(M, 1).T)[np.ix_(P, P)]
+    K = system.stiffness + 0.5 * (dg + dg.T)
+    A = np.block([[np.zeros((system.m, system.m)), np.eye(system.m)],
+                  [-np.linalg.solve(H_p, K), -np.linalg.solve(H_p, system.damping)]])
+    poles = np.linalg.eigvals(A)
+    poles = poles[poles.imag > 0]
+    return np.sort(np.abs(poles) / (2 * np.pi)), np.sort(-poles.real / np.abs(poles))
+
+
+def test_long_reach_case_states_its_boom_modes():
+    """The numbers in long_reach_6r.yaml's comment are the boom's modes, computed from K, D,
+    gravity and H_p at the (sagged) start and at the goal."""
+    import re
+
+    from support import PROBLEMS
+
+    from planner.case import load_case
+    from planner.model.numeric import static_equilibrium
+    from planner.ocp.problem import build_problem
+
+    path = PROBLEMS / "flexible_base/long_reach_6r.yaml"
+    text = " ".join(path.read_text().replace("#", " ").split())
+    stated = [float(x) for x in re.search(
+        r"between ([\d.]+) and ([\d.]+) Hz at the start and between ([\d.]+) and ([\d.]+) Hz "
+        r"at the goal, damped ([\d.]+) to ([\d.]+)% of critical", text).groups()]
+    s = reference_system("long_reach_6r")
+    problem = build_problem(load_case(path), s)
+    start, ratios = _locked_arm_modes(s, problem.q_start, problem.p_start)
+    goal, _ = _locked_arm_modes(s, problem.q_goal, static_equilibrium(s, problem.q_goal))
+    computed = [start[0], start[-1], goal[0], goal[-1], 100 * ratios[0], 100 * ratios[-1]]
+    np.testing.assert_allclose(computed, stated, atol=0.005 + 1e-9)
