@@ -32,10 +32,32 @@ def test_every_plannable_case_has_a_golden_record():
     assert cases == recorded
 
 
+def zigzags(acc: np.ndarray) -> np.ndarray:
+    """Per joint, the interior knots where the knot accelerations turn back and forth at the
+    grid scale: consecutive changes of opposite signs, each above 5% of the peak |q''|."""
+    change = np.diff(acc, axis=0)
+    big = np.abs(change) > 0.05 * np.abs(acc).max(axis=0)
+    return ((change[1:] * change[:-1] < 0) & big[1:] & big[:-1]).sum(axis=0)
+
+
+def test_zigzags_are_counted():
+    t = np.linspace(0.0, 1.0, 51)[:, None]
+    smooth, chatter = np.sin(3 * t), np.sin(3 * t) + 0.2 * (-1.0) ** np.arange(51)[:, None]
+    assert zigzags(smooth).tolist() == [0] and zigzags(chatter).tolist() == [49]
+
+
 @pytest.mark.parametrize("path", GOLDEN, ids=[p.stem for p in GOLDEN])
 def test_case_solves_as_recorded(path):
+    """As recorded, and (issue 12) verified with no flags: every check of the replay gate
+    passes, the fine replay keeps every limit within 1%, and the knot accelerations do not
+    chatter (at most 10% of the knots turn back and forth; knot-only velocity bounds made
+    long_reach_6r's wrist do so at 93 of 100)."""
     record = json.loads(path.read_text())
     plan = planner.solve(planner.load_case(ROOT / record["case"]), quiet=True)
+    assert plan.verified and not plan.failed_checks, plan.failed_checks
+    for kind in ("position", "velocity", "torque"):
+        assert plan.verification[f"limit.{kind}"].value <= 0.01
+    assert zigzags(plan.knots("qdd")).max() <= 0.1 * (plan.transcription.intervals - 1)
     assert plan.status == record["status"]
     assert abs(plan.iterations - record["iterations"]) <= 1
     assert set(plan.objective) == set(record["objective"])

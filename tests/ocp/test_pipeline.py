@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import dataclasses
+import itertools
+
 import numpy as np
 import pinocchio as pin
 import pytest
@@ -194,15 +197,22 @@ ALL_SCHEMES = (("hermite-simpson", "compressed"), ("hermite-simpson", "separated
 @pytest.mark.parametrize("which", ["planar_3r", "every_term", "spatial_7dof"])
 def test_structured_derivatives_match_casadi_ones(which):
     """The scattered per-point Jacobian and Hessian equal CasADi's own on the whole graph
-    (spatial_7dof: all six momentum rows, in (roll, pitch, yaw) pairing)."""
+    (spatial_7dof: all six momentum rows, in (roll, pitch, yaw) pairing), on a uniform and an
+    uneven mesh, at the duration built for and at another one (T is a parameter: the scatter
+    matrices are polynomials in it)."""
     case = _every_term_case() if which == "every_term" else load_case(
         PROBLEMS / f"free_floating/{which}.yaml")
     system = build_system(case)
     problem = build_problem(case, system)
     rng = np.random.default_rng(3)
     schemes = ALL_SCHEMES if which != "spatial_7dof" else ALL_SCHEMES[::2]
-    for method, midpoints in schemes:
-        transcription = make_transcription(method, 8)
+    uneven = np.concatenate([[0.0], np.cumsum(rng.uniform(0.5, 1.5, 8))])
+    meshes = (None, uneven / uneven[-1])
+    longer = dataclasses.replace(problem, duration=1.7 * problem.duration,
+                                 duration_bounds=(1.7 * problem.duration,) * 2)
+    for (method, midpoints), mesh, solve_for in itertools.product(schemes, meshes,
+                                                                  (problem, longer)):
+        transcription = make_transcription(method, 8, mesh)
         nlps = {d: CollocationNLP(problem, transcription, quiet=True, derivatives=d,
                                   compile=False, midpoints=midpoints)
                 for d in ("structured", "casadi")}
@@ -211,7 +221,7 @@ def test_structured_derivatives_match_casadi_ones(which):
         lam = rng.normal(size=nlps["casadi"].g.shape[0])
         out = {}
         for d, nlp in nlps.items():
-            par = nlp.parameter_values()
+            par = nlp.parameter_values(solve_for)
             jac = nlp.solver.get_function("nlp_jac_g")(w, par)[1].full()
             hess = nlp.solver.get_function("nlp_hess_l")(w, par, 0.7, lam).full()
             out[d] = (jac, np.triu(hess))
