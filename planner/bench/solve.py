@@ -16,15 +16,18 @@ Writes ``results/BENCHMARKS.md`` and the raw numbers to ``results/bench-solve.js
 
 from __future__ import annotations
 
+import itertools
 import json
 import statistics
 from pathlib import Path
+
+import numpy as np
 
 from planner.bench.common import fresh_process, machine
 from planner.case import load_case
 from planner.interrupts import write_text
 from planner.ocp.nlp import conserved_components
-from planner.ocp.pipeline import Problem, build, solve
+from planner.ocp.pipeline import Problem, solve
 
 WARM_STARTS = ("reactionless", "linear", "none")
 SWEEP = (25, 50, 100, 200, 400)
@@ -39,6 +42,8 @@ plan = run(lambda: planner.solve(sys.argv[1], quiet=True), "the first solve")
 print(json.dumps({"inside_s": time.perf_counter() - start, "status": plan.status,
                   "iterations": plan.iterations, "build_s": plan.build_time_s,
                   "ipopt_s": plan.solve_time_s, "replay_s": plan.replay_time_s,
+                  "intervals": plan.transcription.intervals,
+                  "refinements": plan.refinement.get("refinements", 0),
                   "compiled": bool(plan.solver_stats.get("compiled", False))}))
 """
 
@@ -51,10 +56,12 @@ def first_solve(case: Path) -> dict:
     return {"wall_s": wall, **result}
 
 
-def repeat_solves(case_path: Path, kinds=WARM_STARTS, repeats: int = 5) -> dict:
+def repeat_solves(case_path: Path, kinds=WARM_STARTS, repeats: int = 5,
+                  mesh=None) -> dict:
     """Per warm start: median (warm start + IPOPT) over ``repeats`` solves of one built problem
-    (the replay of each solve is timed apart)."""
-    built = build(case_path)
+    on ``mesh`` (the verified one; None: the case's first grid); the replay of each solve is
+    timed apart."""
+    built = Problem(load_case(case_path), mesh=mesh)
     nlp = built.nlp
     out = {"intervals": nlp.transcription.intervals, "method": nlp.transcription.name,
            "build_s": nlp.build_time, "compiled": nlp.compiled, "warm_starts": {}}
@@ -79,6 +86,46 @@ def repeat_solves(case_path: Path, kinds=WARM_STARTS, repeats: int = 5) -> dict:
                                                                   or 0.0),
             "reactionless_reached": plan.warm_start.get("reached")}
     return out
+
+
+def zigzags(acc) -> np.ndarray:
+    """Per joint, interior knots where the knot accelerations turn back and forth at the grid
+    scale (consecutive changes of opposite signs, each above 5% of the peak |q''|)."""
+    change = np.diff(acc, axis=0)
+    big = np.abs(change) > 0.05 * np.abs(acc).max(axis=0)
+    return ((change[1:] * change[:-1] < 0) & big[1:] & big[:-1]).sum(axis=0)
+
+
+def gate_report(case_path: Path) -> tuple[dict, object]:
+    """The case as ``planner solve`` plans it (intervals auto): the grid it ends on, every check
+    of the gate, the worst limit margins; its accelerations against a mesh 4x finer (each
+    interval in four) and without the jerk term on the same mesh."""
+    plan = solve(load_case(case_path), quiet=True)
+    mesh = plan.transcription.mesh
+    out = {"status": plan.status, "requested": plan.refinement.get("requested"),
+           "intervals": plan.transcription.intervals,
+           "refinements": plan.refinement.get("refinements", 0),
+           "attempts": plan.attempts,
+           "checks": {k: c.as_dict() for k, c in plan.verification.items()},
+           "zigzags": int(zigzags(plan.knots("qdd")).max())}
+    finer = np.concatenate([[0.0], *[np.linspace(a, b, 5)[1:] for a, b in
+                                      itertools.pairwise(mesh)]])
+    fine = Problem(load_case(case_path), mesh=finer).solve(warm_start=plan)
+    peak = np.abs(fine.knots("qdd")).max(axis=0)
+    difference = np.abs(plan.knots("qdd") - fine.knots("qdd")[::4]).max(axis=0)
+    out["finer"] = {"intervals": fine.transcription.intervals, "status": fine.status,
+                    "acceleration_difference": float(np.max(difference / np.maximum(peak,
+                                                                                     1e-300)))}
+    if "jerk" in plan.objective:
+        case = load_case(case_path)
+        case.objective.jerk = 0.0
+        plain = Problem(case, mesh=mesh).solve(warm_start=plan)
+        own = {k: v for k, v in plan.objective.items() if k not in ("total", "jerk")}
+        plain_own = {k: v for k, v in plain.objective.items() if k != "total"}
+        out["jerk"] = {"weight": plan.problem.weights.jerk, "term": plan.objective["jerk"],
+                       "own": sum(own.values()), "without": sum(plain_own.values()),
+                       "zigzags_without": int(zigzags(plain.knots("qdd")).max())}
+    return out, plan
 
 
 def grid_sweep(case_path: Path, intervals=SWEEP) -> list[dict]:
@@ -146,8 +193,10 @@ def run(out_dir: str | Path = "results", quick: bool = False, root: Path | None 
         rel = path.relative_to(root).as_posix()
         print(f"{rel}: first solve ...", flush=True)
         entry = {"first": first_solve(path)}
+        print(f"{rel}: the gate ...", flush=True)
+        entry["gate"], plan = gate_report(path)
         print(f"{rel}: repeat solves ...", flush=True)
-        entry.update(repeat_solves(path, repeats=repeats))
+        entry.update(repeat_solves(path, repeats=repeats, mesh=plan.transcription.mesh))
         results["cases"][rel] = entry
     print("ablations ...", flush=True)
     ablated = [root / "problems/benchmarks/p1_planar_3r.yaml", *cases]
@@ -207,9 +256,10 @@ def markdown(results: dict, quick: bool) -> str:
         f"pinocchio {m['pinocchio']}, planner {m['planner']}.",
         "",
         "**first** = a fresh process with an empty compile cache, from the case file to the "
-        "verified plan, everything included (imports, symbolic functions, compile where the "
-        "case's `solver.compile` asks for it, warm start, IPOPT, replay). **repeat** = the same "
-        "built NLP with a fresh default warm start (median; warm start + IPOPT; the "
+        "verified plan, everything included (imports, symbolic functions, mesh refinements, "
+        "compile where the case's `solver.compile` asks for it, warm start, IPOPT, replay). "
+        "**repeat** = the same built NLP on the verified mesh (N) with a fresh default warm "
+        "start (median; warm start + IPOPT; the "
         "reactionless path it starts from is computed once per problem, in the first repeat; "
         "the replay is "
         "listed apart). Iterations and status are IPOPT's and the replay's verdict.",
@@ -219,6 +269,7 @@ def markdown(results: dict, quick: bool) -> str:
         "|---|---|---|---|---|---|---|---|---|---|",
     ]
     lines += _solve_rows(results)
+    lines += _gate_section(results)
     lines += _warm_start_section(results)
     lines += _ipopt_time_section(results)
     lines += _ablation_section(results)
@@ -240,6 +291,40 @@ def _solve_rows(results: dict) -> list[str]:
             f"{default['ipopt_s']:.2f} | {default['iterations']} | "
             f"{default['ms_per_iteration']:.1f} | {default['replay_s']:.2f} | "
             f"{default['status']} | {default['replay_deviation']:.1e} |")
+    return lines
+
+
+def _gate_section(results: dict) -> list[str]:
+    lines = ["", "## The gate: grids, checks, limits, resolution", "",
+             "`planner solve CASE` with no flags (`intervals: auto`): the grid it ends on and how "
+             "it got there, the worst check of the replay gate (value over tolerance; below 1 "
+             "passes), the worst limit margins on the fine replay (excess as a fraction of the "
+             "limit: negative is a margin), grid-scale zig-zags of the knot accelerations (most "
+             "in any joint), the largest difference of the knot accelerations from the same case "
+             "on a mesh 4x finer (fraction of the peak |q''|), and the jerk term: its automatic "
+             "weight, its share of J, the case's own objective with and without it (same mesh), "
+             "and the zig-zags without it.", "",
+             "| case | grid | worst check | limit margins (pos, vel, torque) | zig-zags | 4x finer "
+             "| jerk weight | jerk term | own J | own J without jerk | zig-zags without |",
+             "|---|---|---|---|---|---|---|---|---|---|---|"]
+    for name, c in results["cases"].items():
+        g = c.get("gate")
+        if not g:
+            continue
+        checks = g["checks"]
+        ratios = {k: v["value"] / v["tolerance"] for k, v in checks.items()
+                  if not k.startswith("limit") and v["tolerance"] > 0}
+        worst = max(ratios, key=ratios.get)
+        margins = ", ".join(f"{checks[f'limit.{k}']['value']:+.3f}"
+                            for k in ("position", "velocity", "torque"))
+        grid = " -> ".join(str(a["intervals"]) for a in g["attempts"])
+        jerk = g.get("jerk")
+        cells = ["n/a"] * 5 if jerk is None else [
+            f"{jerk['weight']:.2g}", f"{jerk['term'] / max(jerk['own'], 1e-300):.2%} of J",
+            f"{jerk['own']:.6g}", f"{jerk['without']:.6g}", str(jerk["zigzags_without"])]
+        lines.append(f"| {name} | {grid} ({g['status']}) | {worst} {ratios[worst]:.2f} | "
+                     f"{margins} | {g['zigzags']} | "
+                     f"{g['finer']['acceleration_difference']:.1%} | " + " | ".join(cells) + " |")
     return lines
 
 
