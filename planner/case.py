@@ -34,7 +34,7 @@ class Strict(BaseModel):
     """A case-file section: unknown keys are errors, values are validated on assignment too."""
 
     model_config = ConfigDict(extra="forbid", validate_assignment=True, frozen=False,
-                              arbitrary_types_allowed=True)
+                              arbitrary_types_allowed=True, allow_inf_nan=False)
 
 
 def as_matrix(value: Any, size: int, *, definite: bool) -> np.ndarray:
@@ -44,8 +44,10 @@ def as_matrix(value: Any, size: int, *, definite: bool) -> np.ndarray:
     """
     try:
         array = np.asarray(value, dtype=float)
-    except (TypeError, ValueError):
+    except (TypeError, ValueError, OverflowError):
         raise ValueError("must be a number, a list of numbers or a list of lists") from None
+    if not np.all(np.isfinite(array)):
+        raise ValueError("must be finite (no NaN or inf)")
     if array.ndim == 0:
         matrix = float(array) * np.eye(size)
     elif array.ndim == 1:
@@ -60,8 +62,6 @@ def as_matrix(value: Any, size: int, *, definite: bool) -> np.ndarray:
         matrix = array
     else:
         raise ValueError("must be a number, a list of numbers or a list of lists")
-    if not np.all(np.isfinite(matrix)):
-        raise ValueError("must be finite")
     if not np.allclose(matrix, matrix.T, rtol=1e-12, atol=1e-12):
         raise ValueError("must be symmetric")
     smallest = float(np.linalg.eigvalsh(matrix).min()) if size else 0.0
@@ -71,6 +71,35 @@ def as_matrix(value: Any, size: int, *, definite: bool) -> np.ndarray:
         raise ValueError(
             f"must be symmetric positive semi-definite (smallest eigenvalue {smallest:g})")
     return matrix
+
+
+INERTIA_RTOL = 1e-9  # of the inertia's trace: the tolerance of the rigid-body conditions
+
+
+def rigid_body_fault(mass: float, inertia: Any) -> str | None:
+    """Why ``mass`` (kg) and ``inertia`` (about the COM, 3 x 3, kg m^2) are not a rigid body,
+    or None: mass >= 0; the inertia symmetric positive semi-definite with each principal moment
+    at most the sum of the other two (both to ``INERTIA_RTOL`` of its trace); zero mass only
+    with zero inertia (a point mass and a massless frame are rigid bodies)."""
+    I = np.asarray(inertia, dtype=float)
+    if not (np.isfinite(mass) and np.all(np.isfinite(I))):
+        return "mass and inertia must be finite"
+    if mass < 0.0:
+        return f"negative mass ({mass:g} kg)"
+    if mass == 0.0:
+        return None if not np.any(I) else \
+            f"zero mass with a non-zero inertia (largest entry {np.abs(I).max():g} kg m^2)"
+    tolerance = INERTIA_RTOL * abs(float(np.trace(I)))
+    if np.abs(I - I.T).max() > tolerance:
+        return "inertia is not symmetric"
+    moments = np.linalg.eigvalsh(0.5 * (I + I.T))
+    text = ", ".join(f"{m:.6g}" for m in moments)
+    if moments[0] < -tolerance:
+        return f"inertia is not positive semi-definite (principal moments {text} kg m^2)"
+    if moments[2] > moments[0] + moments[1] + tolerance:
+        return (f"inertia violates the triangle inequality (principal moments {text} kg m^2: "
+                "the largest exceeds the sum of the other two)")
+    return None
 
 
 class BaseSpec(Strict):
@@ -172,6 +201,14 @@ class Payload(Strict):
     def _inertia(cls, value: Any) -> Any:
         return None if value is None else as_matrix(value, 3, definite=False)
 
+    @model_validator(mode="after")
+    def _rigid(self) -> Payload:
+        inertia = np.zeros((3, 3)) if self.inertia is None else self.inertia
+        fault = rigid_body_fault(self.mass, inertia)
+        if fault:
+            raise FieldError(fault, field="mass" if fault.startswith("negative") else "inertia")
+        return self
+
 
 class ModelSpec(Strict):
     """The ``model:`` section: which robot, which coordinates are passive, the operational point."""
@@ -266,7 +303,8 @@ class Task(Strict):
     def _duration(cls, value: Any) -> Any:
         if isinstance(value, dict):
             return Duration.model_validate(value)
-        if isinstance(value, (int, float)) and not isinstance(value, bool) and value <= 0:
+        if isinstance(value, (int, float)) and not isinstance(value, bool) and \
+                -np.inf < value <= 0:  # NaN and inf: the float's own error
             raise ValueError("must be positive")
         return value
 
@@ -352,6 +390,14 @@ class SolverSpec(Strict):
     compile: bool | Literal["auto"] = "auto"  # per-point derivatives compiled to C
     derivatives: Literal["structured", "casadi"] = "structured"
 
+    @field_validator("ipopt")
+    @classmethod
+    def _finite_options(cls, value: dict[str, Any]) -> dict[str, Any]:
+        for key, option in value.items():
+            if isinstance(option, float) and not np.isfinite(option):
+                raise FieldError("must be finite (no NaN or inf)", field=str(key))
+        return value
+
 
 class Case(Strict):
     """A planning case, as in the YAML file."""
@@ -416,18 +462,33 @@ def resolve_coordinates(value: Coordinates, names: list[str], *, file: str, fiel
 def _is_type_tag(part: Any) -> bool:
     """Pydantic puts the member type of a union in error locations ('list[float]', 'Duration')."""
     text = str(part)
-    return "[" in text or text in _TYPE_TAGS
+    return "[" in text or text in _TYPE_TAGS or text in {c.__name__ for c in _sections()}
 
 
-_TYPE_TAGS = {"float", "int", "str", "bool", "list", "dict", "Duration", "OperationalGoal",
-              "ReactionWeights", "Orientation"}
+_TYPE_TAGS = {"float", "int", "str", "bool", "list", "dict"}
+
+
+def _sections(cls: type = Strict) -> list[type]:
+    """Every section class of the schema (they tag the union members they stand for)."""
+    return [c for sub in cls.__subclasses__() for c in (sub, *_sections(sub))]
+
+
+def _rank(error: dict) -> tuple[int, int]:
+    """Deeper first, then a wrong value before a wrong word (the literal's error lists the
+    right ones) before a wrong type (the least is the most telling)."""
+    depth = sum(not _is_type_tag(p) for p in error["loc"])
+    kind = error["type"]
+    return -depth, 1 if kind == "literal_error" else 2 if kind.endswith(("_type", "_parsing")) \
+        else 0
 
 
 def format_validation_error(error: ValidationError) -> tuple[str, str]:
     """The first error of a pydantic validation, as (field path, message)."""
     errors = error.errors()
-    # a mistyped key shows as "unknown key" and as "required": the first says more
-    first = next((e for e in errors if e["type"] == "extra_forbidden"), errors[0])
+    # a mistyped key shows as "unknown key" and as "required": the first says more; of the
+    # members of a union, the one that got deepest into the value, then one whose type fit
+    first = next((e for e in errors if e["type"] == "extra_forbidden"), None) or \
+        min(errors, key=_rank)
     loc = [str(p) for p in first["loc"] if not _is_type_tag(p)]
     message = first["msg"]
     ctx_error = (first.get("ctx") or {}).get("error")

@@ -189,3 +189,103 @@ def test_validate_checks_the_plan_too(tmp_path, capsys):
         "objective": {"time": 1.0}}), name="time.yaml")
     assert main(["validate", str(path)]) == 2
     assert "objective.time" in capsys.readouterr().err
+
+
+def _set(data: dict, path: str, value) -> dict:
+    """A copy of ``data`` with ``value`` at the dotted ``path`` (sections created)."""
+    import copy
+
+    out = copy.deepcopy(data)
+    node, keys = out, path.split(".")
+    for key in keys[:-1]:
+        node = node[int(key)] if isinstance(node, list) else node.setdefault(key, {})
+    if isinstance(node, list):
+        node[int(keys[-1])] = value
+    else:
+        node[keys[-1]] = value
+    return out
+
+
+NONFINITE_BASE = {
+    "model": {"urdf": FLEX, "base": {"type": "flexible", "dofs": ["yaw"], "stiffness": 200.0,
+                                     "damping": 0.5},
+              "end_effector": {"frame": "tip", "components": ["x", "y"]},
+              "payload": {"mass": 1.0, "com": [0.0, 0.0, 0.0], "inertia": [0.1, 0.1, 0.1]},
+              "gravity": [0.0, 0.0, 0.0]},
+    "task": {"duration": 2.0, "start": [0.0, 0.0], "goal": [0.5, 0.5], "goal_tolerance": 1e-6,
+             "passive_start": {"p": [0.0], "pd": [0.0]}, "passive_goal": {"p": [0.0]}},
+    "objective": {"base_reaction": 1.0, "effort": 1e-3},
+    "limits": {"torque": 5.0, "velocity": [3.0, 3.0]},
+    "warm_start": {"kind": "reactionless", "gain": 2.0},
+    "solver": {"replay_tolerance": 1e-4, "ipopt": {"tol": 1e-8}},
+}
+
+# (where the bad number goes, what it replaces there, the field the error names)
+NONFINITE = [
+    ("model.base.stiffness", "x", "model.base.stiffness"),
+    ("model.base.stiffness", ["x"], "model.base.stiffness"),
+    ("model.base.stiffness", [["x"]], "model.base.stiffness"),
+    ("model.base.damping", "x", "model.base.damping"),
+    ("model.payload.mass", "x", "model.payload.mass"),
+    ("model.payload.com.1", "x", "model.payload.com.1"),
+    ("model.payload.inertia", ["x", 0.1, 0.1], "model.payload.inertia"),
+    ("model.gravity.2", "x", "model.gravity.2"),
+    ("task.duration", "x", "task.duration"),
+    ("task.duration", {"min": "x", "max": 3.0}, "task.duration.min"),
+    ("task.start.0", "x", "task.start.0"),
+    ("task.start", {"joint1": "x", "joint2": 0.0}, "task.start.joint1"),
+    ("task.goal.1", "x", "task.goal.1"),
+    ("task.goal", {"position": [0.3, "x", 0.0]}, "task.goal.position.1"),
+    ("task.goal", {"orientation": {"quaternion_wxyz": [1.0, 0.0, 0.0, "x"]}},
+     "task.goal.orientation.quaternion_wxyz.3"),
+    ("task.goal_tolerance", "x", "task.goal_tolerance"),
+    ("task.passive_start.p.0", "x", "task.passive_start.p.0"),
+    ("task.passive_start.pd", {"base_yaw": "x"}, "task.passive_start.pd.base_yaw"),
+    ("task.passive_goal.p.0", "x", "task.passive_goal.p.0"),
+    ("objective.base_reaction", "x", "objective.base_reaction"),
+    ("objective.base_reaction", {"force": "x", "moment": 1.0}, "objective.base_reaction.force"),
+    ("objective.base_motion", {"base_yaw": "x"}, "objective.base_motion.base_yaw"),
+    ("objective.effort", "x", "objective.effort"),
+    ("limits.torque", "x", "limits.torque"),
+    ("limits.velocity.1", "x", "limits.velocity.1"),
+    ("limits.velocity", {"joint1": "x"}, "limits.velocity.joint1"),
+    ("warm_start.gain", "x", "warm_start.gain"),
+    ("solver.replay_tolerance", "x", "solver.replay_tolerance"),
+    ("solver.ipopt.tol", "x", "solver.ipopt.tol"),
+    ("transcription.intervals", "x", "transcription.intervals"),
+]
+
+
+def _fill(template, number: float):
+    if template == "x":
+        return number
+    if isinstance(template, list):
+        return [_fill(t, number) for t in template]
+    if isinstance(template, dict):
+        return {k: _fill(v, number) for k, v in template.items()}
+    return template
+
+
+@pytest.mark.parametrize("number", [float("nan"), float("inf"), -float("inf")],
+                         ids=["nan", "inf", "-inf"])
+def test_nan_and_inf_are_refused_in_every_numeric_field(tmp_path, capsys, number):
+    from planner.cli import main
+
+    path = _write(tmp_path, yaml.safe_dump(NONFINITE_BASE))
+    assert main(["validate", str(path)]) == 0, capsys.readouterr().err
+    capsys.readouterr()
+    for where, template, field in NONFINITE:
+        path.write_text(yaml.safe_dump(_set(NONFINITE_BASE, where, _fill(template, number))))
+        assert main(["validate", str(path)]) == 2, (where, capsys.readouterr())
+        err = capsys.readouterr().err
+        assert err.startswith(f"planner: error: {path}: {field}: ") and err.count("\n") == 1, \
+            (where, err)
+        assert "finite" in err, (where, err)
+
+
+def test_none_stays_the_way_to_say_no_limit(tmp_path, capsys):
+    from planner.cli import main
+
+    data = _set(_set(NONFINITE_BASE, "limits.torque", "none"), "limits.velocity", "none")
+    path = _write(tmp_path, yaml.safe_dump(data))
+    assert main(["validate", str(path)]) == 0, capsys.readouterr().err

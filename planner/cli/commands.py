@@ -34,9 +34,12 @@ def parse_coordinates(text: str | None, names: list[str], option: str,
 
 def _number(text: str, option: str) -> float:
     try:
-        return float(text)
+        value = float(text)
     except ValueError:
         raise InputError(f"'{text}' is not a number", field=option) from None
+    if not np.isfinite(value):
+        raise InputError(f"'{text}' is not a finite number", field=option)
+    return value
 
 
 def parse_gain(text: str, m: int):
@@ -80,6 +83,7 @@ def validate(args) -> int:
 def analyze(args) -> int:
     from planner.case import load_case
     from planner.jsonio import dumps
+    from planner.model.physical import check_mass_matrix
     from planner.model.urdf import build_system
     from planner.theory.analysis import Analysis, State, render_text
 
@@ -92,9 +96,21 @@ def analyze(args) -> int:
         qd=parse_coordinates(args.qd, system.active, "--qd", np.zeros(system.n)),
         qdd=parse_coordinates(args.qdd, system.active, "--qdd", np.zeros(system.n)),
     )
+    where, field = _analyzed_state(args, case)
+    check_mass_matrix(system, state.p, state.q, file=case.label, field=field, where=where)
     analysis = Analysis(system, state)
     print(dumps(analysis.as_dict()) if args.json else render_text(analysis))
     return EXIT_OK
+
+
+def _analyzed_state(args, case) -> tuple[str, str]:
+    """Where the analyzed state came from: (the words for it, the field that set it)."""
+    given = [option for option in ("--q", "--p") if getattr(args, option[2:]) is not None]
+    if given:
+        return "the state given by " + " and ".join(given), given[0]
+    if case.task is not None and case.task.start is not None:
+        return "task.start (passive coordinates zero)", "task.start"
+    return "the zero configuration", "model.urdf"
 
 
 def _summary(plan, paths) -> str:

@@ -23,6 +23,7 @@ import pinocchio as pin
 from planner.case import BASE_DOFS, COMPONENTS, Case, ModelSpec, load_case
 from planner.dynamics.joints import UNBOUNDED_REVOLUTE, joint_kind, one_angle_joint
 from planner.errors import InputError, ModelError
+from planner.model.physical import check_bodies
 from planner.model.system import PartitionedSystem
 
 _VIRTUAL_JOINT = {
@@ -153,6 +154,7 @@ def build_system(case: Case | ModelSpec | str | Path) -> PartitionedSystem:
     spec, label = case.model, case.label
     urdf_path = case.urdf_path
     urdf = load_urdf(urdf_path, file=label)
+    check_bodies(urdf, urdf_path, file=label)
     movable = [urdf.names[j] for j in range(1, urdf.njoints)]
     passive_specs = _passive_joints(spec, movable, urdf_path.name, label)
 

@@ -26,6 +26,7 @@ from planner.case import (
 )
 from planner.errors import InputError
 from planner.model.numeric import static_equilibrium
+from planner.model.physical import check_mass_matrix
 from planner.model.system import PartitionedSystem
 
 ROTATION_COMPONENTS = ("roll", "pitch", "yaw")
@@ -196,6 +197,8 @@ def build_problem(case: Case, system: PartitionedSystem) -> PlanningProblem:
         _check_within(q_goal, limits["position_lower"], limits["position_upper"],
                       system.active, file, "task.goal")
     p_start, pd_start = _passive_start(case, system, q_start)
+    check_mass_matrix(system, p_start, q_start, file=file, field="task.start",
+                      where="task.start")
     p_goal = None if task.passive_goal is None else resolve_coordinates(
         task.passive_goal.p, system.passive, file=file, field="task.passive_goal.p")
     if isinstance(task.duration, Duration):
