@@ -89,11 +89,13 @@ def rigid_body_fault(mass: float, inertia: Any) -> str | None:
     if mass == 0.0:
         return None if not np.any(I) else \
             f"zero mass with a non-zero inertia (largest entry {np.abs(I).max():g} kg m^2)"
-    tolerance = INERTIA_RTOL * abs(float(np.trace(I)))
-    if np.abs(I - I.T).max() > tolerance:
+    scale = float(np.abs(I).max()) or 1.0  # the conditions are scale-free: no overflow
+    J = I / scale
+    tolerance = INERTIA_RTOL * abs(float(np.trace(J)))
+    if np.abs(J - J.T).max() > tolerance:
         return "inertia is not symmetric"
-    moments = np.linalg.eigvalsh(0.5 * (I + I.T))
-    text = ", ".join(f"{m:.6g}" for m in moments)
+    moments = np.linalg.eigvalsh(0.5 * (J + J.T))
+    text = ", ".join(f"{m * scale:.6g}" for m in moments)
     if moments[0] < -tolerance:
         return f"inertia is not positive semi-definite (principal moments {text} kg m^2)"
     if moments[2] > moments[0] + moments[1] + tolerance:
@@ -523,6 +525,17 @@ def case_from_dict(data: Any, source: Path | None = None) -> Case:
 class _Loader(yaml.SafeLoader):
     """YAML 1.1 reads ``1e-3`` (no dot) as a string; a case file means a number."""
 
+    def construct_object(self, node: yaml.Node, deep: bool = False) -> Any:
+        """PyYAML's constructors raise ValueError or KeyError where a scalar does not fit its
+        type (``!!int 1e3``, ``!!bool maybe``, the date ``2001-13-45``): a YAML error here."""
+        try:
+            return super().construct_object(node, deep=deep)
+        except (ValueError, KeyError, TypeError) as error:
+            tag = str(node.tag).rsplit(":", 1)[-1]
+            raise yaml.constructor.ConstructorError(
+                None, None, f"{node.value!r} is not a valid {tag} ({error})",
+                node.start_mark) from None
+
 
 _Loader.add_implicit_resolver(
     "tag:yaml.org,2002:float",
@@ -541,12 +554,19 @@ def load_case(path: str | Path, overrides: list[str] | None = None) -> Case:
     if not path.is_file():
         raise InputError("case file not found", file=str(path))
     try:
-        data = parse_yaml(path.read_text())
+        text = path.read_text(encoding="utf-8")
+    except UnicodeDecodeError as error:
+        raise InputError(f"not UTF-8 text (byte {error.object[error.start]:#04x} at offset "
+                         f"{error.start})", file=str(path)) from None
+    try:
+        data = parse_yaml(text)
     except yaml.YAMLError as error:
         mark = getattr(error, "problem_mark", None)
         where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""
         problem = getattr(error, "problem", None) or str(error).splitlines()[0]
         raise InputError(f"not valid YAML{where}: {problem}", file=str(path)) from None
+    except RecursionError:  # PyYAML's reader recurses once per level of nesting
+        raise InputError("nested too deeply for the YAML reader", file=str(path)) from None
     if not overrides:
         return case_from_dict(data, source=path)
     case_from_dict(data, source=path)  # the file itself must be a valid case

@@ -11,6 +11,12 @@ EXIT_BAD_INPUT = 2
 EXIT_UNVERIFIED = 3
 
 
+def one_line(text: str) -> str:
+    """``text`` with its line breaks and other unprintable characters escaped (``\\n``,
+    ``\\x00``, ``\\u202e``): an error quoting a key or a name from the input stays one line."""
+    return "".join(c if c.isprintable() else repr(c)[1:-1] for c in text)
+
+
 class PlannerError(Exception):
     """Base class of the errors the CLI reports in one line."""
 
@@ -30,7 +36,7 @@ class InputError(PlannerError):
 
     def __str__(self) -> str:
         parts = [p for p in (self.file, self.field) if p]
-        return ": ".join([*parts, self.message])
+        return one_line(": ".join([*parts, self.message]))
 
     def at(self, *, file: str | None = None, field: str | None = None) -> InputError:
         """The same error, located (keeps a location already set)."""

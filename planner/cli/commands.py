@@ -319,6 +319,13 @@ def bench(args) -> int:
         from planner.bench.peers import run
 
         run(out_dir=args.out, repeats=1 if args.quick else 5)
+    elif args.what == "fuzz":
+        from planner.bench.fuzz import run
+        from planner.cli import main
+
+        if args.cases < 1:
+            raise InputError("must be at least 1", field="--cases")
+        run(main, out_dir=args.out, cases=args.cases, seed=args.seed)
     else:
         raise InputError(f"unknown benchmark '{args.what}'", field="bench")
     return EXIT_OK

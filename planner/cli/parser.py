@@ -167,7 +167,7 @@ def _animate(sub) -> None:
 
 def _bench(sub) -> None:
     bench = sub.add_parser("bench", help="benchmarks; results go to results/")
-    bench.add_argument("what", choices=["dynamics", "solve", "peers"])
+    bench.add_argument("what", choices=["dynamics", "solve", "peers", "fuzz"])
     bench.add_argument("--quick", action="store_true",
                        help="solve: a few cases, one repeat, a short grid sweep; peers: one "
                             "repeat")
@@ -175,6 +175,9 @@ def _bench(sub) -> None:
     bench.add_argument("--states", type=int, default=1000, help="batch size (1000)")
     bench.add_argument("--no-compile", action="store_true",
                        help="skip the C-compiled variant (needs a C compiler)")
+    bench.add_argument("--cases", type=int, default=10000,
+                       help="fuzz: how many mutated cases (10000)")
+    bench.add_argument("--seed", type=int, default=1, help="fuzz: the random seed (1)")
     bench.set_defaults(run=commands.bench)
 
 

@@ -7,6 +7,7 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
+from planner.errors import ModelError
 from planner.model.system import PartitionedSystem
 
 
@@ -92,10 +93,15 @@ def static_equilibrium(system: PartitionedSystem, q: np.ndarray, p0: np.ndarray 
     model, data = system.model, system.model.createData()
     P = system.passive_index
     p = np.zeros(system.m) if p0 is None else np.array(p0, dtype=float)
+    if system.m == 0:  # no passive coordinates: at rest wherever the arm is
+        return p
     for _ in range(iterations):
         x = system.full_configuration(p, q)
         residual = system.stiffness @ p + pin.computeGeneralizedGravity(model, data, x)[P]
         dg = pin.computeGeneralizedGravityDerivatives(model, data, x)[np.ix_(P, P)]
+        if not (np.all(np.isfinite(residual)) and np.all(np.isfinite(dg))):
+            raise ModelError("no static equilibrium can be computed: the spring and gravity "
+                             "forces are not finite numbers (gravity or stiffness too large)")
         step = np.linalg.lstsq(system.stiffness + dg, -residual, rcond=None)[0]
         p = p + step
         if np.abs(step).max() < 1e-13 * (1 + np.abs(p).max()):

@@ -265,7 +265,10 @@ def _passive_start(case: Case, system: PartitionedSystem, q_start: np.ndarray):
     zero), or at rest at the static equilibrium of the arm at its start."""
     ps, file = case.task.passive_start, case.label
     if ps == "equilibrium":
-        return static_equilibrium(system, q_start), np.zeros(system.m)
+        try:
+            return static_equilibrium(system, q_start), np.zeros(system.m)
+        except InputError as error:
+            raise error.at(file=file, field="task.passive_start") from None
     p_start = np.zeros(system.m) if ps is None or ps.p is None else resolve_coordinates(
         ps.p, system.passive, file=file, field="task.passive_start.p", default=0.0)
     pd_start = np.zeros(system.m) if ps is None or ps.pd is None else resolve_coordinates(
