@@ -206,9 +206,9 @@ class Payload(Strict):
     @model_validator(mode="after")
     def _rigid(self) -> Payload:
         inertia = np.zeros((3, 3)) if self.inertia is None else self.inertia
-        fault = rigid_body_fault(self.mass, inertia)
+        fault = rigid_body_fault(self.mass, inertia)  # the mass is >= 0 and finite by now
         if fault:
-            raise FieldError(fault, field="mass" if fault.startswith("negative") else "inertia")
+            raise FieldError(fault, field="inertia")
         return self
 
 
@@ -547,11 +547,21 @@ def parse_yaml(text: str):
     return yaml.load(text, Loader=_Loader)
 
 
+def is_file(path: Path, *, file: str | None = None, field: str | None = None) -> bool:
+    """Whether ``path`` names a file; a path the system cannot look up at all (a name too
+    long, a directory that cannot be searched) is bad input, not a bug."""
+    try:
+        return path.is_file()
+    except OSError as error:
+        raise InputError(f"the path cannot be looked up ({error.strerror})", file=file,
+                         field=field) from None
+
+
 def load_case(path: str | Path, overrides: list[str] | None = None) -> Case:
     """Read and validate a YAML case file (names are checked against the URDF later), with
     ``key.path=value`` overrides (``--set``) applied on top of the file's own values."""
     path = Path(path)
-    if not path.is_file():
+    if not is_file(path, file=str(path)):
         raise InputError("case file not found", file=str(path))
     try:
         text = path.read_text(encoding="utf-8")

@@ -435,12 +435,18 @@ def markdown(report: Report, machine: dict) -> str:
     return "\n".join(lines + _field_table(report))
 
 
-def _field_table(report: Report) -> list[str]:
+def _field_table(report: Report, often: int = 10) -> list[str]:
+    """Every field the exit-2 errors named: a table of the frequent ones, a list of the rest."""
+    frequent = [(name, n) for name, n in report.fields.most_common() if n >= often]
+    rare = sorted(name for name, n in report.fields.items() if n < often)
     lines = ["## Fields named by the exit-2 errors", "",
-             f"{len(report.fields)} distinct fields; list indices as `N`, keys and names that "
-             "are no word of the case language or the URDFs (made up by a mutation) as `?`.",
-             "", "| field | errors |", "|---|---|"]
-    lines += [f"| `{name}` | {count} |" for name, count in report.fields.most_common()]
+             f"{len(report.fields)} distinct fields (list indices as `N`; keys and names that "
+             "are no word of the case language or the URDFs, made up by a mutation, as `?`).", "",
+             "| field | errors |", "|---|---|"]
+    lines += [f"| `{name}` | {count} |" for name, count in frequent]
+    if rare:
+        lines += ["", f"Named by fewer than {often} errors each ({len(rare)} fields): "
+                  + ", ".join(f"`{name}`" for name in rare) + "."]
     return [*lines, ""]
 
 

@@ -25,7 +25,7 @@ CONDITION_LIMIT = 1e12  # of the mass matrix, largest over smallest eigenvalue
 
 def check_bodies(urdf: pin.Model, path: Path, *, file: str, field: str = "model.urdf") -> None:
     """Refuse a URDF whose bodies (as Pinocchio merges them) are not rigid bodies, or whose
-    ``<inertial>`` elements the URDF parser cannot read (it loads them as zero, silently)."""
+    ``<inertial>`` elements the URDF parser cannot read (it drops them, silently)."""
     inertials = link_inertials(path, file=file, field=field)
     for j in range(urdf.njoints):
         inertia = urdf.inertias[j]
@@ -33,10 +33,11 @@ def check_bodies(urdf: pin.Model, path: Path, *, file: str, field: str = "model.
         if fault is None:
             continue
         links = body_links(urdf, j)
-        for link in links:
-            own = rigid_body_fault(*inertials[link]) if link in inertials else None
-            if own:
-                raise ModelError(f"link '{link}': {own}", file=file, field=field)
+        own = [(link, rigid_body_fault(*inertials[link])) for link in links if link in inertials]
+        if any(why for _, why in own):
+            raise ModelError("; ".join(f"link '{link}': {why}" for link, why in own if why),
+                             file=file, field=field)
+        # each link a rigid body, their merge not: only the merge's own rounding could do it
         merged = f" (with the links fixed to it: {', '.join(links[1:])})" if links[1:] else ""
         raise ModelError(f"link '{links[0]}'{merged}: {fault}", file=file, field=field)
 

@@ -20,7 +20,7 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
-from planner.case import BASE_DOFS, COMPONENTS, Case, ModelSpec, load_case
+from planner.case import BASE_DOFS, COMPONENTS, Case, ModelSpec, is_file, load_case
 from planner.dynamics.joints import UNBOUNDED_REVOLUTE, joint_kind, one_angle_joint
 from planner.errors import InputError, ModelError
 from planner.model.physical import check_bodies
@@ -52,7 +52,7 @@ def _quiet_stderr():
 
 def load_urdf(path: Path, *, file: str, field: str = "model.urdf") -> pin.Model:
     """Parse a URDF with Pinocchio (fixed root), with a clear error when it cannot."""
-    if not path.is_file():
+    if not is_file(path, file=file, field=field):
         raise InputError(f"URDF not found: {path}", file=file, field=field)
     try:
         root = ET.parse(path).getroot()

@@ -112,12 +112,16 @@ FOUND = [
     # a byte that is not UTF-8: UnicodeDecodeError
     (f"model: {{urdf: {PLANAR}}}\nname: caf{fuzz.BAD_BYTE}\n", 2, 2,
      "not UTF-8 text (byte 0xff at offset"),
+    # a URDF name longer than the file system's limit: OSError from Path.is_file
+    (f"model: {{urdf: {'1' * 400}`}}\n", 2, 2,
+     "model.urdf: the path cannot be looked up (File name too long)"),
 ]
 
 
 @pytest.mark.parametrize("text, validate, analyze, words", FOUND,
                          ids=["deep", "newline-key", "huge-inertia", "equilibrium-m0",
-                              "huge-gravity", "int-tag", "bad-date", "bool-tag", "not-utf8"])
+                              "huge-gravity", "int-tag", "bad-date", "bool-tag", "not-utf8",
+                              "long-name"])
 def test_what_the_fuzz_found(tmp_path, text, validate, analyze, words):
     relative = fuzz.Path("case.yaml")
     outcomes = fuzz.run_case(main, text, relative, tmp_path)
@@ -130,3 +134,10 @@ def test_what_the_fuzz_found(tmp_path, text, validate, analyze, words):
 def test_bench_fuzz_needs_a_case(capsys):
     assert main(["bench", "fuzz", "--cases", "0"]) == 2
     assert capsys.readouterr().err == "planner: error: --cases: must be at least 1\n"
+
+
+def test_a_case_path_too_long_to_look_up(capsys):
+    name = "x" * 300 + ".yaml"
+    assert main(["validate", name]) == 2
+    assert capsys.readouterr().err == (f"planner: error: {name}: the path cannot be looked up "
+                                       "(File name too long)\n")

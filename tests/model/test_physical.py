@@ -6,13 +6,15 @@ from __future__ import annotations
 import json
 
 import numpy as np
+import pinocchio as pin
 import pytest
 import yaml
 from support import MODELS, PROBLEMS
 
 from planner.case import INERTIA_RTOL, rigid_body_fault
 from planner.cli import main
-from planner.model.physical import CONDITION_LIMIT
+from planner.errors import ModelError
+from planner.model.physical import CONDITION_LIMIT, body_links, check_bodies
 
 ROD = ('<inertial><origin xyz="0.2 0 0"/><mass value="1"/>'
        '<inertia ixx="0.001" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/></inertial>')
@@ -23,7 +25,8 @@ def inertial(mass: float | str, ixx=0.1, iyy=0.1, izz=0.1, ixy=0.0, xyz="0.2 0 0
             f'ixy="{ixy}" ixz="0" iyy="{iyy}" iyz="0" izz="{izz}"/></inertial>')
 
 
-def arm_urdf(link2: str = ROD, bracket: str = "", link3: str | None = None) -> str:
+def arm_urdf(link2: str = ROD, bracket: str = "", link3: str | None = None,
+             tip: str = "") -> str:
     """A 2R (or 3R) arm: base, joint1, link1 with a link 'bracket' fixed to it, joint2, link2,
     a massless 'tip' fixed to link2 (and with ``link3``, joint3 carrying link3 beyond link2)."""
     third = "" if link3 is None else (
@@ -45,7 +48,7 @@ def arm_urdf(link2: str = ROD, bracket: str = "", link3: str | None = None) -> s
   <link name="link2">{link2}</link>
   <joint name="tip_joint" type="fixed"><parent link="link2"/><child link="tip"/>
     <origin xyz="0.4 0 0"/></joint>
-  <link name="tip"/>{third}
+  <link name="tip">{tip}</link>{third}
 </robot>"""
 
 
@@ -85,6 +88,9 @@ BAD_LINKS = [
      "link 'link2': zero mass with a non-zero inertia"),
     # the bracket is folded into link1's body: the error names the bracket, not link1
     (arm_urdf(bracket=inertial(-5.0, 0.0, 0.0, 0.0)), "link 'bracket': negative mass (-5 kg)"),
+    # link2 and the tip fixed to it are one body: both faults named
+    (arm_urdf(link2=inertial(-1.0), tip=inertial(0.0, 0.1, 0.1, 0.1)),
+     "link 'link2': negative mass (-1 kg); link 'tip': zero mass with a non-zero inertia"),
     (arm_urdf(link2=inertial("nan")), "link 'link2': <inertial> <mass> value='nan' is not a "
                                       "finite number"),
     (arm_urdf(link2=ROD.replace(' ixy="0"', "")),
@@ -120,6 +126,20 @@ def test_point_masses_and_massless_frames_stay_legal(tmp_path, capsys, urdf):
     assert code == 0 and max(np.abs(report[key]).max() for key in ("H_p", "H_pq", "H_q")) < 2.0
 
 
+def test_a_merged_body_at_fault_is_named_by_its_link(tmp_path):
+    """Links each a rigid body whose merge is not (which only rounding could make): the body's
+    own link is named, with the links fixed to it."""
+    path = tmp_path / "arm.urdf"
+    path.write_text(arm_urdf())
+    urdf = pin.buildModelFromUrdf(str(path))
+    assert body_links(urdf, 2) == ["link2", "tip"] and body_links(urdf, 0) == ["base"]
+    check_bodies(urdf, path, file="f")
+    urdf.inertias[2] = pin.Inertia(-1.0, np.zeros(3), np.eye(3))
+    with pytest.raises(ModelError, match=r"^f: model.urdf: link 'link2' \(with the links fixed "
+                                         r"to it: tip\): negative mass \(-1 kg\)$"):
+        check_bodies(urdf, path, file="f")
+
+
 def test_triangle_inequality_to_its_tolerance():
     rod = np.diag([0.0, 1.0, 1.0])  # the limit: a thin rod
     assert rigid_body_fault(1.0, rod) is None
@@ -131,6 +151,12 @@ def test_triangle_inequality_to_its_tolerance():
     assert rigid_body_fault(0.0, np.zeros((3, 3))) is None
     assert "zero mass" in rigid_body_fault(0.0, np.diag([0.0, 0.0, 1e-300]))
     assert "finite" in rigid_body_fault(float("inf"), np.eye(3))
+    skew = np.eye(3)
+    skew[0, 1] = 10 * INERTIA_RTOL * 3.0
+    assert "not symmetric" in rigid_body_fault(1.0, skew)
+    huge = np.diag([0.02, 0.02, 1.7e308])  # no overflow on the way: scaled first
+    assert "triangle" in rigid_body_fault(1.0, huge)
+    assert rigid_body_fault(1.0, np.diag([1e308, 1e308, 1.7e308])) is None
 
 
 def test_a_joint_that_moves_no_mass_is_named(tmp_path, capsys):
@@ -180,3 +206,14 @@ def test_a_payload_that_cannot_exist_names_the_case_field(tmp_path, capsys, payl
     case["model"]["payload"] = {"mass": 2.0}  # a point mass
     path.write_text(yaml.safe_dump(case))
     assert run(capsys, "validate", str(path))[:1] == (0,)
+
+
+def test_a_mass_matrix_beyond_the_float_range_is_refused(tmp_path, capsys):
+    """A legal but absurd payload (1e308 kg, 10 m off the hand): the mass matrix overflows."""
+    case = yaml.safe_load((PROBLEMS / "free_floating/planar_3r_payload.yaml").read_text())
+    case["model"]["urdf"] = str(MODELS / "planar_3r_satellite.urdf")
+    case["model"]["payload"] = {"mass": 1e308, "com": [10.0, 0.0, 0.0]}
+    path = tmp_path / "payload.yaml"
+    path.write_text(yaml.safe_dump(case))
+    assert_refused(capsys, str(path), ("validate", "analyze"), ": task.start: joint 'base_x': "
+                   "the mass matrix at task.start", "is not finite")
