@@ -20,9 +20,10 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
-from planner.case import BASE_DOFS, COMPONENTS, Case, ModelSpec, load_case
+from planner.case import BASE_DOFS, COMPONENTS, Case, ModelSpec, is_file, load_case
 from planner.dynamics.joints import UNBOUNDED_REVOLUTE, joint_kind, one_angle_joint
 from planner.errors import InputError, ModelError
+from planner.model.physical import check_bodies
 from planner.model.system import PartitionedSystem
 
 _VIRTUAL_JOINT = {
@@ -51,7 +52,7 @@ def _quiet_stderr():
 
 def load_urdf(path: Path, *, file: str, field: str = "model.urdf") -> pin.Model:
     """Parse a URDF with Pinocchio (fixed root), with a clear error when it cannot."""
-    if not path.is_file():
+    if not is_file(path, file=file, field=field):
         raise InputError(f"URDF not found: {path}", file=file, field=field)
     try:
         root = ET.parse(path).getroot()
@@ -153,6 +154,7 @@ def build_system(case: Case | ModelSpec | str | Path) -> PartitionedSystem:
     spec, label = case.model, case.label
     urdf_path = case.urdf_path
     urdf = load_urdf(urdf_path, file=label)
+    check_bodies(urdf, urdf_path, file=label)
     movable = [urdf.names[j] for j in range(1, urdf.njoints)]
     passive_specs = _passive_joints(spec, movable, urdf_path.name, label)
 

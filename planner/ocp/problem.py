@@ -27,6 +27,7 @@ from planner.case import (
 )
 from planner.errors import InputError
 from planner.model.numeric import is_minimum, static_equilibrium
+from planner.model.physical import check_mass_matrix
 from planner.model.system import PITCH_BOUND, PartitionedSystem
 
 ROTATION_COMPONENTS = ("roll", "pitch", "yaw")
@@ -222,6 +223,8 @@ def build_problem(case: Case, system: PartitionedSystem) -> PlanningProblem:
         _check_within(q_goal, limits["position_lower"], limits["position_upper"],
                       system.active, file, "task.goal")
     p_start, pd_start = _passive_start(case, system, q_start)
+    check_mass_matrix(system, p_start, q_start, file=file, field="task.start",
+                      where="task.start")
     p_goal = None if task.passive_goal is None else resolve_coordinates(
         task.passive_goal.p, system.passive, file=file, field="task.passive_goal.p")
     if isinstance(task.duration, Duration):
@@ -367,7 +370,10 @@ def _equilibrium_start(system: PartitionedSystem, q_start: np.ndarray, file: str
     if system.has_free_base and system.gravity_acts:
         raise InputError("a free base under gravity has no equilibrium (it falls)", file=file,
                          field="task.passive_start")
-    p = static_equilibrium(system, q_start)
+    try:
+        p = static_equilibrium(system, q_start)
+    except InputError as error:
+        raise error.at(file=file, field="task.passive_start") from None
     if not is_minimum(system, p, q_start):
         raise InputError("the equilibrium nearest p = 0 is not a minimum of the potential (an "
                          "unstable one); give task.passive_start", file=file,
