@@ -161,28 +161,26 @@ import json, sys
 import planner
 from planner.interrupts import run
 case = planner.load_case(sys.argv[1])
-if int(sys.argv[2]):
-    case.transcription.intervals = int(sys.argv[2])
 plan = run(lambda: planner.solve(case, quiet=True), "the first solve")
-print(json.dumps({"status": plan.status, "iterations": plan.iterations}))
+print(json.dumps({"status": plan.status, "iterations": plan.iterations,
+                  "objective": plan.objective["total"],
+                  "intervals": plan.transcription.intervals}))
 """
 
 
-def planner_entry(path: Path, repeats: int, intervals: int | None = None) -> dict:
-    """planner's first solve (a fresh process) and its repeats (warm start + IPOPT) on one
-    built problem."""
-    first_wall, first, error = fresh_process(["-c", _PLANNER_FIRST, str(path),
-                                              str(intervals or 0)])
-    case = load_case(path)
-    if intervals:
-        case.transcription.intervals = intervals
-    built = Problem(case)
+def planner_entry(path: Path, repeats: int, mesh=None) -> dict:
+    """planner's first solve (a fresh process, ``planner.solve`` of the case file: its grid
+    refined where the gate needs it) and its repeats (warm start + IPOPT) on one built problem
+    on ``mesh`` (None: the case's first grid)."""
+    first_wall, first, error = fresh_process(["-c", _PLANNER_FIRST, str(path)])
+    built = Problem(load_case(path), mesh=mesh)
     plans = [built.solve() for _ in range(repeats)]
     times = [plan.warm_start["time_s"] + plan.solve_time_s for plan in plans]
     plan, transcription = plans[-1], built.transcription
     return {"tool": f"planner ({transcription.name}, N = {transcription.intervals})",
             "first_s": first_wall,
-            "first_status": (first or {}).get("status", error), "repeat_s": times,
+            "first_status": (first or {}).get("status", error), "first": first or {},
+            "repeat_s": times,
             "iterations": plan.iterations, "status": plan.status,
             "objective": plan.objective["total"], "plan": plan}
 
@@ -297,12 +295,12 @@ def run(out_dir: str | Path = "results", repeats: int = 5, root: Path | None = N
             plan = entry["planner"].pop("plan")
             problem = plan.problem
             entry["planner"]["replay"] = _planner_replay(plan)
-            if plan.status == "unverified":  # also on the grid --refine reaches
+            if plan.status == "unverified":  # also on the mesh the gate refines it to
                 refined = solve(load_case(path), refine=True, quiet=True)
                 if refined.verified:
                     print(f"{label}: planner at {refined.transcription.intervals} ...",
                           flush=True)
-                    e = planner_entry(path, repeats, refined.transcription.intervals)
+                    e = planner_entry(path, repeats, refined.transcription.mesh)
                     e["replay"] = _planner_replay(e.pop("plan"))
                     entry["planner-refined"] = e
             if label != "P3":

@@ -19,7 +19,7 @@ from typing import Any
 
 import numpy as np
 
-from planner.case import apply_overrides, case_from_dict
+from planner.case import apply_overrides, case_from_dict, is_file
 from planner.errors import InputError
 from planner.interrupts import atomic_path, run_child, staged_directory, write_text
 from planner.jsonio import dumps, to_jsonable
@@ -139,7 +139,7 @@ def write_trajectory_csv(plan: Plan, path: Path, dt: float | None = None) -> Non
 def read_solution(path: str | Path) -> dict[str, Any]:
     """A solution.json as plain data (numbers as numpy arrays where they are lists)."""
     path = Path(path)
-    if not path.is_file():
+    if not is_file(path, file=str(path)):
         raise InputError("solution file not found", file=str(path))
     try:
         data = json.loads(path.read_text())

@@ -11,10 +11,9 @@ the formulation, the NLP's per-point functions are cached by their own layers, `
 
 from __future__ import annotations
 
-import weakref
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import ClassVar, Self
+from typing import Self
 
 import numpy as np
 import pinocchio as pin
@@ -69,6 +68,10 @@ class PartitionedSystem:
     secondary: list[str] = field(default_factory=list)  # macro-mini: actuated, analysed as p
     urdf_path: Path | None = None
     urdf_sha256: str | None = None
+    # the layers' per-system objects (``PerSystem.of``), each under its own class: held by the
+    # system, so they go when it goes (a weak-keyed cache whose values hold their key never
+    # let go: 2000 fuzzed cases grew a process to 284 MB)
+    caches: dict = field(default_factory=dict, repr=False, compare=False)
 
     @property
     def m(self) -> int:
@@ -210,17 +213,12 @@ class PartitionedSystem:
 class PerSystem:
     """Base of the objects a layer builds once per system: ``Cls.of(system)`` returns the one
     instance of ``Cls`` for ``system`` (built on first use, kept while the system lives), so that
-    each layer caches what it owns instead of hanging it on the system."""
-
-    _instances: ClassVar[weakref.WeakKeyDictionary]
-
-    def __init_subclass__(cls, **kwargs) -> None:
-        super().__init_subclass__(**kwargs)
-        cls._instances = weakref.WeakKeyDictionary()
+    each layer builds what it owns (the system only keeps them, in ``caches``; it knows nothing
+    of the layers)."""
 
     @classmethod
     def of(cls, system: PartitionedSystem) -> Self:
-        instance = cls._instances.get(system)
+        instance = system.caches.get(cls)
         if instance is None:
-            instance = cls._instances[system] = cls(system)
+            instance = system.caches[cls] = cls(system)
         return instance

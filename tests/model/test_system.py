@@ -201,3 +201,23 @@ def test_long_reach_case_states_its_boom_modes():
     goal, _ = _locked_arm_modes(s, problem.q_goal, static_equilibrium(s, problem.q_goal))
     computed = [start[0], start[-1], goal[0], goal[-1], 100 * ratios[0], 100 * ratios[-1]]
     np.testing.assert_allclose(computed, stated, atol=0.005 + 1e-9)
+
+
+def test_per_system_objects_go_with_their_system():
+    """A layer's per-system objects are built once and released with the system (a weak-keyed
+    cache whose values hold the system kept every system of a long process alive)."""
+    import gc
+    import weakref
+
+    from planner.ocp.points import PointFunctions
+    from planner.theory.formulation import Formulation
+
+    system = system_from_model({"urdf": "../../models/planar_3r_satellite.urdf",
+                                "base": {"type": "free", "dofs": "planar"}}, name="released")
+    eq, points = EquationsOfMotion.of(system), PointFunctions.of(system)
+    assert EquationsOfMotion.of(system) is eq and PointFunctions.of(system) is points
+    assert Formulation.of(system).eq is eq
+    gone = weakref.ref(system)
+    del system, eq, points
+    gc.collect()
+    assert gone() is None
