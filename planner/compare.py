@@ -25,7 +25,7 @@ from planner.case import Case, load_case
 from planner.interrupts import staged_directory, write_text
 from planner.jsonio import dumps
 from planner.ocp.costs import objective_on_replay
-from planner.ocp.pipeline import Problem
+from planner.ocp.pipeline import solve
 from planner.ocp.plan import Plan
 from planner.ocp.problem import goal_error
 from planner.replay.simulate import Replay, replay_motion
@@ -143,7 +143,7 @@ def compare(case, *, quiet: bool = True, extra: float = 3.0, plan: Plan | None =
     """Solve (unless ``plan`` is given) and compare the three motions of ``case``."""
     if plan is None:
         case = case if isinstance(case, Case) else load_case(case)
-        plan = Problem(case, quiet=quiet).solve(quiet=quiet, extra=extra)
+        plan = solve(case, quiet=quiet, extra=extra)  # refined as planner solve does
     problem = plan.problem
     T = plan.duration
     q_goal = plan.knots("q")[-1] if problem.q_goal is None else problem.q_goal
