@@ -240,11 +240,14 @@ class ModelSpec(Strict):
 Coordinates = list[float] | dict[str, float]
 
 
+DURATION_RANGE = (1e-6, 1e6)  # s: what a motion of a robot can take
+
+
 class Duration(Strict):
     """A free final time: T in [min, max]."""
 
-    min: float = Field(gt=0.0)
-    max: float = Field(gt=0.0)
+    min: float = Field(ge=DURATION_RANGE[0], le=DURATION_RANGE[1])
+    max: float = Field(ge=DURATION_RANGE[0], le=DURATION_RANGE[1])
 
     @model_validator(mode="after")
     def _ordered(self) -> Duration:
@@ -306,8 +309,12 @@ class Task(Strict):
         if isinstance(value, dict):
             return Duration.model_validate(value)
         if isinstance(value, (int, float)) and not isinstance(value, bool) and \
-                -np.inf < value <= 0:  # NaN and inf: the float's own error
-            raise ValueError("must be positive")
+                np.isfinite(value):  # NaN and inf: the float's own error
+            if value <= 0:
+                raise ValueError("must be positive")
+            if not DURATION_RANGE[0] <= value <= DURATION_RANGE[1]:
+                raise ValueError(f"must be between {DURATION_RANGE[0]:g} and "
+                                 f"{DURATION_RANGE[1]:g} s")
         return value
 
     @field_validator("goal", mode="before")

@@ -87,7 +87,7 @@ def spec_from_case(path: Path) -> dict:
             "active": system.active, "passive": system.passive,
             "q_start": problem.q_start.tolist(), "q_goal": problem.q_goal.tolist(),
             "p_start": problem.p_start.tolist(), "duration": problem.duration,
-            "intervals": case.transcription.intervals,
+            "intervals": problem.settings.intervals,  # the first grid (auto: 50)
             "torque_limit": problem.torque_limit.tolist(),
             "gravity": list(system.model.gravity.linear), "objective": objective}
 

@@ -260,8 +260,9 @@ def auto_jerk_weight(problem: PlanningProblem, q_goal: np.ndarray) -> float:
     light joint that neither cost nor dynamics sees) pays 1%: enough to resolve its
     accelerations on the grid (measured in results/BENCHMARKS.md)."""
     system, T = problem.system, problem.duration
-    distance = float(np.sum((q_goal - problem.q_start) ** 2))
-    if distance == 0.0:
+    with np.errstate(all="ignore"):
+        distance = float(np.sum((q_goal - problem.q_start) ** 2))
+    if distance == 0.0 or not np.isfinite(distance):
         return 0.0
     t = np.linspace(0.0, T, 201)
     s, sd, sdd = (t / T), np.full_like(t, 1.0 / T), np.zeros_like(t)
@@ -278,8 +279,10 @@ def auto_jerk_weight(problem: PlanningProblem, q_goal: np.ndarray) -> float:
         tau = pin.rnea(model, data, system.full_configuration(problem.p_start, q),
                        system.full_configuration(zero, qd), system.full_configuration(zero, qdd))
         torques.append(np.sum(tau[system.active_index] ** 2))
-    effort = (problem.weights.effort or 1e-3) * float(np.trapezoid(torques, t))
-    return JERK_RATIO * effort / (720.0 * distance / T**5)
+    with np.errstate(all="ignore"):
+        effort = (problem.weights.effort or 1e-3) * float(np.trapezoid(torques, t))
+        weight = JERK_RATIO * effort / (720.0 * distance / T**5)
+    return weight if np.isfinite(weight) else 0.0  # a goal too far for any weight to mean much
 
 
 def _check_plannable(case: Case, system: PartitionedSystem) -> None:
@@ -462,6 +465,15 @@ def goal_configuration(problem: PlanningProblem) -> np.ndarray:
         pin.framesForwardKinematics(model, data, x)
         return _goal_residual(goal, data.oMf[system.frame_id]), x
 
+    with np.errstate(all="ignore"):  # a goal out of any reach: the best it gets
+        return _levenberg_marquardt(problem, error, rows)
+
+
+def _levenberg_marquardt(problem: PlanningProblem, error, rows) -> np.ndarray:
+    """Damped least squares on the goal's residual, steps capped at 0.2 and kept within the
+    joint limits."""
+    system = problem.system
+    model, data = system.model, system.model.createData()
     q, damping = problem.q_start.copy(), 1e-3
     e, x = error(q)
     for _ in range(500):
