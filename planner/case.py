@@ -308,14 +308,19 @@ class Task(Strict):
     def _duration(cls, value: Any) -> Any:
         if isinstance(value, dict):
             return Duration.model_validate(value)
-        if isinstance(value, (int, float)) and not isinstance(value, bool) and \
-                np.isfinite(value):  # NaN and inf: the float's own error
-            if value <= 0:
+        if isinstance(value, bool):  # YAML's yes/no/on/off: not a number of seconds
+            raise ValueError("must be a number of seconds or {min, max}")
+        if isinstance(value, (int, float)):
+            try:
+                seconds = float(value)
+            except OverflowError:
+                raise ValueError("must be a finite number") from None
+            if seconds <= 0:
                 raise ValueError("must be positive")
-            if not DURATION_RANGE[0] <= value <= DURATION_RANGE[1]:
+            if np.isfinite(seconds) and not DURATION_RANGE[0] <= seconds <= DURATION_RANGE[1]:
                 raise ValueError(f"must be between {DURATION_RANGE[0]:g} and "
                                  f"{DURATION_RANGE[1]:g} s")
-        return value
+        return value  # NaN and inf: the float's own error
 
     @field_validator("goal", mode="before")
     @classmethod

@@ -289,3 +289,24 @@ def test_none_stays_the_way_to_say_no_limit(tmp_path, capsys):
     data = _set(_set(NONFINITE_BASE, "limits.torque", "none"), "limits.velocity", "none")
     path = _write(tmp_path, yaml.safe_dump(data))
     assert main(["validate", str(path)]) == 0, capsys.readouterr().err
+
+
+@pytest.mark.parametrize("duration, message", [
+    ("off", "must be a number of seconds"), ("1" + "0" * 400, "must be a finite number"),
+    ("1.7e308", "between 1e-06 and 1e+06 s"), ("5.0e-300", "between 1e-06 and 1e+06 s"),
+    ("{min: 1.0, max: 1.0e9}", "less than or equal to 1000000")])
+def test_a_duration_no_motion_can_take_is_refused(tmp_path, capsys, duration, message):
+    """Found by the fuzz: a YAML boolean, an integer beyond the float range and durations the
+    automatic jerk weight overflowed on (T^5) are bad input naming task.duration."""
+    from planner.cli import main
+
+    path = tmp_path / "case.yaml"
+    path.write_text(f"""model:
+  urdf: {MODELS / 'flexible_base_2r.urdf'}
+  base: {{type: flexible, dofs: [yaw], stiffness: 200.0}}
+  end_effector: tip
+task: {{duration: {duration}, start: [0, 0], goal: [1, 0]}}
+""")
+    assert main(["validate", str(path)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "task.duration" in err[0] and message in err[0], err
