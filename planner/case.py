@@ -315,12 +315,14 @@ class Task(Strict):
                 seconds = float(value)
             except OverflowError:
                 raise ValueError("must be a finite number") from None
+            if not np.isfinite(seconds):
+                return value  # NaN and inf: the float's own error
             if seconds <= 0:
                 raise ValueError("must be positive")
-            if np.isfinite(seconds) and not DURATION_RANGE[0] <= seconds <= DURATION_RANGE[1]:
+            if not DURATION_RANGE[0] <= seconds <= DURATION_RANGE[1]:
                 raise ValueError(f"must be between {DURATION_RANGE[0]:g} and "
                                  f"{DURATION_RANGE[1]:g} s")
-        return value  # NaN and inf: the float's own error
+        return value
 
     @field_validator("goal", mode="before")
     @classmethod
