@@ -36,6 +36,7 @@ from typing import Any
 import yaml
 
 from planner.case import parse_yaml
+from planner.interrupts import temporary_directory, write_text
 
 Main = Callable[[list[str]], int]  # the command line's entry point, planner.cli.main
 
@@ -454,16 +455,14 @@ def run(main: Main, out_dir: str | Path = "results", cases: int = 10000, seed: i
         root: Path | None = None) -> Path:
     """``planner bench fuzz``: write ``FUZZ.md`` into ``out_dir`` (``main``: the command line
     under test, given by the command line itself, which this layer does not import)."""
-    import tempfile
-
     from planner.bench.common import machine
 
     root = Path(root or Path.cwd())
-    with tempfile.TemporaryDirectory(prefix="planner-fuzz-") as directory:
+    with temporary_directory() as directory:
         report = fuzz(main, cases, seed, root, Path(directory), progress=True)
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     path = out / "FUZZ.md"
-    path.write_text(markdown(report, machine()))
+    write_text(path, markdown(report, machine()))
     print(f"{cases} cases, {len(report.failures)} violations; wrote {path}")
     return path

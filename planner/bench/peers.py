@@ -48,6 +48,7 @@ import numpy as np
 from planner.bench.common import fresh_process, machine
 from planner.case import load_case
 from planner.interrupts import temporary_directory, write_text
+from planner.jsonio import dumps
 from planner.model.urdf import build_system
 from planner.ocp.costs import objective_on_replay
 from planner.ocp.pipeline import Problem, solve
@@ -321,7 +322,7 @@ def run(out_dir: str | Path = "results", repeats: int = 5, root: Path | None = N
             results["problems"][label] = {"case": rel, "replay_tolerance":
                                           problem.settings.replay_tolerance, **entry}
     out = Path(out_dir)
-    write_text(out / "peers.json", json.dumps(results, indent=1, default=float) + "\n")
+    write_text(out / "peers.json", dumps(results, indent=1) + "\n")
     report = write_text(out / "PEERS.md", markdown(results))
     print(f"wrote {report}")
     return report

@@ -17,7 +17,6 @@ Writes ``results/BENCHMARKS.md`` and the raw numbers to ``results/bench-solve.js
 from __future__ import annotations
 
 import itertools
-import json
 import statistics
 from pathlib import Path
 
@@ -26,6 +25,7 @@ import numpy as np
 from planner.bench.common import fresh_process, machine
 from planner.case import load_case
 from planner.interrupts import write_text
+from planner.jsonio import dumps
 from planner.ocp.nlp import conserved_components
 from planner.ocp.pipeline import Problem, solve
 
@@ -189,12 +189,13 @@ def run(out_dir: str | Path = "results", quick: bool = False, root: Path | None 
                                                  "planar_3r_reactionless")]
     repeats = 1 if quick else 5
     results = {"machine": machine(), "cases": {}, "ablation": {}, "sweep": []}
+    plans = {}
     for path in cases:
         rel = path.relative_to(root).as_posix()
         print(f"{rel}: first solve ...", flush=True)
         entry = {"first": first_solve(path)}
         print(f"{rel}: the gate ...", flush=True)
-        entry["gate"], plan = gate_report(path)
+        entry["gate"], plan = plans[path] = gate_report(path)
         print(f"{rel}: repeat solves ...", flush=True)
         entry.update(repeat_solves(path, repeats=repeats, mesh=plan.transcription.mesh))
         results["cases"][rel] = entry
@@ -205,15 +206,18 @@ def run(out_dir: str | Path = "results", quick: bool = False, root: Path | None 
     print("grid sweep ...", flush=True)
     results["sweep"] = grid_sweep(root / SWEEP_CASE, SWEEP[:3] if quick else SWEEP)
     out = Path(out_dir)
-    write_text(out / "bench-solve.json", json.dumps(results, indent=1, default=str) + "\n")
+    write_text(out / "bench-solve.json", dumps(results, indent=1) + "\n")
     report = write_text(out / "BENCHMARKS.md", markdown(results, quick))
     print(f"wrote {report}")
-    comparison_report(cases, root, out)
+    comparison_report(cases, root, out, plans)
     return report
 
 
-def comparison_report(cases: list[Path], root: Path, out: Path) -> Path:
-    """results/COMPARISON.md: the compare table of every case, figures in results/figures/."""
+def comparison_report(cases: list[Path], root: Path, out: Path,
+                      plans: dict | None = None) -> Path:
+    """results/COMPARISON.md: the compare table of every case, figures in results/figures/
+    (``plans``: the cases' plans already made, by path)."""
+    plans = plans or {}
     from planner.compare import compare, table, write
     from planner.io.plots import plot_comparison
 
@@ -222,7 +226,7 @@ def comparison_report(cases: list[Path], root: Path, out: Path) -> Path:
     for path in cases:
         rel = path.relative_to(root).as_posix()
         print(f"{rel}: compare ...", flush=True)
-        comparison = compare(load_case(path))
+        comparison = compare(load_case(path), plan=plans.get(path))
         name = comparison.system.name
         write(comparison, out / "compare" / name, plots=False)
         figs = plot_comparison(comparison, figures / name)

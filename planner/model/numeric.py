@@ -109,6 +109,16 @@ def static_equilibrium(system: PartitionedSystem, q: np.ndarray, p0: np.ndarray 
     return p
 
 
+def equilibrium_residual(system: PartitionedSystem, p: np.ndarray, q: np.ndarray) -> float:
+    """|K p + g_p(p, q)| relative to the forces it balances (at least 1 N or N m)."""
+    x = system.full_configuration(p, q)
+    gravity = pin.computeGeneralizedGravity(system.model, system.model.createData(), x)
+    spring = system.stiffness @ p
+    g_p = gravity[system.passive_index]
+    scale = max(1.0, float(np.abs(spring).max(initial=0.0)), float(np.abs(g_p).max(initial=0.0)))
+    return float(np.abs(spring + g_p).max(initial=0.0)) / scale
+
+
 def is_minimum(system: PartitionedSystem, p: np.ndarray, q: np.ndarray) -> bool:
     """Whether the potential (springs and gravity, arm locked at q) has a minimum at p: its
     Hessian K + dg_p/dp positive semi-definite (a free coordinate's zero curvature allowed)."""

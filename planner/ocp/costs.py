@@ -11,7 +11,7 @@ the NLP's lifted torques and wrenches) and by the trapezoidal rule on a replay's
 
 Terminal terms, functions of the final knot ``u = [pos_N; vel_N; p_eq]``:
 
-- ``base_attitude``: |attitude(T) - attitude(0)|^2 of a free base (Euler angles);
+- ``base_attitude``: 3 - tr(R_0^T R_T) of a free base's attitude (about theta^2);
 - ``residual_vibration``: the passive energy left at T with the arm locked at the goal, about
   the locked-arm equilibrium: 1/2 p'^T H_p p' + V(p) - V(p_eq), V = springs + gravity. Without
   gravity p_eq = 0; with gravity p_eq is a variable constrained to K p_eq + g_p(p_eq, q_N) = 0.

@@ -6,9 +6,9 @@
 
 ``Problem.solve`` changes only what the built NLP takes as bounds or parameters (start, goal,
 duration, objective weights, warm start); anything else raises ``StructureError`` naming the
-key. It never refines the grid: ``solve(case, refine=True)`` does, by building again on doubled
-grids while the replay contradicts the plan. Every caller (the CLI, ``compare``, the benchmarks,
-sweeps) goes through ``solve_once``.
+key. It never refines the grid: ``solve(case)`` does (``intervals: auto``, or ``refine``), by
+building again on a mesh refined where the replay's checks fail (``planner.ocp.mesh``). Every
+caller (the CLI, ``compare``, the benchmarks) goes through ``solve_once``.
 """
 
 from __future__ import annotations
@@ -54,7 +54,8 @@ class Problem:
 
     def __init__(self, case: Case, *, system: PartitionedSystem | None = None,
                  quiet: bool = True, cache: dict | None = None,
-                 mesh: np.ndarray | None = None, **nlp_options: Any) -> None:
+                 mesh: np.ndarray | None = None, resolved: PlanningProblem | None = None,
+                 **nlp_options: Any) -> None:
         self.case = case
         self.mesh = None if mesh is None else tuple(float(x) for x in mesh)
         self.quiet = quiet
@@ -63,12 +64,14 @@ class Problem:
         self._cache = {} if cache is None else cache  # reactionless paths, by task
         with activity("building the problem"):
             self.system = system or build_system(case)
-            self.problem = self._resolve(case)
+            self.problem = self._resolve(case, resolved)
             self.nlp = self._build()
 
-    def _resolve(self, case: Case) -> PlanningProblem:
-        """The case resolved against the system, on this problem's mesh."""
-        problem = build_problem(case, self.system)
+    def _resolve(self, case: Case, resolved: PlanningProblem | None = None
+                 ) -> PlanningProblem:
+        """The case resolved against the system (or ``resolved``, that case already resolved),
+        on this problem's mesh."""
+        problem = resolved or build_problem(case, self.system)
         if self.mesh is None:
             return problem
         settings = replace(problem.settings, intervals=len(self.mesh) - 1, mesh=self.mesh)
@@ -130,9 +133,10 @@ class Problem:
 
     def remeshed(self, mesh: np.ndarray) -> Problem:
         """The same case on another mesh (interval boundaries in [0, 1]): a new build (the
-        system and its per-system functions, and the warm-start cache, are shared)."""
+        system and its per-system functions, the resolved task and the warm-start cache are
+        shared)."""
         return Problem(self.case, system=self.system, quiet=self.quiet, cache=self._cache,
-                       mesh=mesh, **self._nlp_options)
+                       mesh=mesh, resolved=self.problem, **self._nlp_options)
 
 
 def _plain(value):
@@ -169,9 +173,14 @@ def solve(case: Case | str | Path, *, refine: bool = False, quiet: bool = False,
                 reason = f"still unverified: the next mesh has more than {MAX_INTERVALS} " \
                     "intervals"
                 break
-            problem = problem.remeshed(mesh)
-            plan = problem.solve(quiet=quiet, extra=extra, warm_start=plan)
-            attempts.append(_attempt(plan))
+            refined = problem.remeshed(mesh)
+            candidate = refined.solve(quiet=quiet, extra=extra, warm_start=plan)
+            attempts.append(_attempt(candidate))
+            if candidate.status in ("failed", "infeasible"):  # keep the converged plan
+                reason = f"the solve on {candidate.transcription.intervals} intervals " \
+                    f"ended {candidate.status}"
+                break
+            problem, plan = refined, candidate
             reason = "verified" if plan.verified else plan.status
     plan.attempts = attempts
     plan.refinement = {"requested": problem.problem.settings.requested,

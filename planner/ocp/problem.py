@@ -26,7 +26,7 @@ from planner.case import (
     resolve_coordinates,
 )
 from planner.errors import InputError
-from planner.model.numeric import is_minimum, static_equilibrium
+from planner.model.numeric import equilibrium_residual, is_minimum, static_equilibrium
 from planner.model.physical import check_mass_matrix
 from planner.model.system import PITCH_BOUND, PartitionedSystem
 
@@ -301,10 +301,12 @@ def _check_plannable(case: Case, system: PartitionedSystem) -> None:
         raise InputError("the attitude-only null space needs a free base with rotation dofs "
                          "and no other passive coordinates", file=file,
                          field="warm_start.null_space")
-    if isinstance(case.objective.jerk, float) and case.objective.jerk and \
-            case.transcription.method == "trapezoidal":
-        raise InputError("needs the hermite-simpson transcription (the trapezoidal interpolant's "
-                         "acceleration jumps at the knots)", file=file, field="objective.jerk")
+    for term in ("jerk", "smoothness"):
+        weight = getattr(case.objective, term)
+        if isinstance(weight, float) and weight and case.transcription.method == "trapezoidal":
+            raise InputError("needs the hermite-simpson transcription (the trapezoidal "
+                             "interpolant's acceleration, and so its torque, jumps at the knots)",
+                             file=file, field=f"objective.{term}")
     if task.rest == "acceleration" and case.transcription.method == "trapezoidal":
         raise InputError("rest: acceleration needs the hermite-simpson transcription (the "
                          "trapezoidal interpolant does not use the knot accelerations)",
@@ -377,6 +379,10 @@ def _equilibrium_start(system: PartitionedSystem, q_start: np.ndarray, file: str
         p = static_equilibrium(system, q_start)
     except InputError as error:
         raise error.at(file=file, field="task.passive_start") from None
+    if equilibrium_residual(system, p, q_start) > 1e-9:
+        raise InputError("Newton from p = 0 finds no static equilibrium (springs and gravity do "
+                         "not balance); give task.passive_start", file=file,
+                         field="task.passive_start")
     if not is_minimum(system, p, q_start):
         raise InputError("the equilibrium nearest p = 0 is not a minimum of the potential (an "
                          "unstable one); give task.passive_start", file=file,

@@ -107,7 +107,9 @@ def limit_checks(plan, replay: Replay) -> dict[str, Check]:
         values = active.interpolate(t)[column]
         if kind == "position":
             lower, upper = problem.position_lower, problem.position_upper
-            scale = np.where(np.isfinite(upper - lower), upper - lower, np.inf)
+            span = upper - lower  # a one-sided limit: its own size (at least 1 rad or m)
+            one_side = np.where(np.isfinite(upper), np.abs(upper), np.abs(lower))
+            scale = np.where(np.isfinite(span), span, np.maximum(one_side, 1.0))
         else:
             upper = problem.velocity_limit
             lower, scale = -upper, upper
@@ -121,8 +123,10 @@ def _excess(values, lower, upper, scale, t, problem) -> Check:
     """The worst excess over [lower, upper] as a fraction of ``scale`` (per joint)."""
     with np.errstate(invalid="ignore"):
         excess = np.maximum(values - upper, lower - values) / scale
-    excess = np.where(np.isfinite(excess), excess, -np.inf)
-    if not np.any(np.isfinite(excess)):  # no finite limit
+    limited = np.broadcast_to(np.isfinite(lower) | np.isfinite(upper), excess.shape)
+    # no limit: -inf; a replay that is not finite fails
+    excess = np.where(~limited, -np.inf, np.where(np.isnan(excess), np.inf, excess))
+    if not np.any(limited):  # no finite limit
         return Check(float("-inf"), LIMIT_TOLERANCE, True)
     i, j = np.unravel_index(np.argmax(excess), excess.shape)
     value = float(excess[i, j])

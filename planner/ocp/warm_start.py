@@ -144,7 +144,7 @@ def initial_guess(nlp, problem: PlanningProblem, spec, cache: dict | None = None
     start = time.perf_counter()
     if not hasattr(spec, "kind"):  # a plan
         guess, info = from_plan(problem, nlp.transcription, spec), {"kind": "plan"}
-        q_goal = spec.knots("q")[-1]
+        q_goal = problem.q_goal if problem.q_goal is not None else spec.knots("q")[-1]
     else:
         q_goal = goal_configuration(problem) if spec.kind != "none" else None
         guess, info = warm_start(problem, nlp.transcription, spec, q_goal, cache)

@@ -47,7 +47,7 @@ def interrupt(args: list[str], tmp_path: Path, *, at: str, signum: int, delay: f
                    **(env or {})}
     process = subprocess.Popen([sys.executable, "-m", "planner", *args], cwd=ROOT,
                                env=environment, stdout=subprocess.DEVNULL,
-                               stderr=subprocess.PIPE, text=True)
+                               stderr=subprocess.PIPE, text=True, preexec_fn=_default_sigint)
     try:
         deadline = time.monotonic() + 25
         while not any(line.startswith(at) for line in _lines(log)):
@@ -64,6 +64,12 @@ def interrupt(args: list[str], tmp_path: Path, *, at: str, signum: int, delay: f
             process.kill()
             process.wait()
     return Outcome(process.returncode, stderr, latency, _lines(log))
+
+
+def _default_sigint() -> None:
+    """The child as a terminal would start it: a test run in the background (``nohup``, ``&``
+    in a script) has SIGINT ignored, and planner keeps a signal ignored that it found so."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
 
 
 def _lines(path: Path) -> list[str]:
