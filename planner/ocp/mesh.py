@@ -14,8 +14,13 @@ from __future__ import annotations
 
 import numpy as np
 
-from planner.ocp.verification import LIMIT_TOLERANCE, TORQUE_TOLERANCE, passive_tolerances
-from planner.replay.simulate import local_replays, samples
+from planner.ocp.verification import (
+    LIMIT_TOLERANCE,
+    TORQUE_TOLERANCE,
+    passive_tolerances,
+    torque_ratios,
+)
+from planner.replay.simulate import local_replays
 
 MAX_REFINEMENTS = 5
 MAX_INTERVALS = 2000
@@ -41,12 +46,8 @@ def local_errors(plan) -> np.ndarray:
     with np.errstate(invalid="ignore", divide="ignore"):
         excess = np.max((np.abs(fine["tau"]) - limit) / (LIMIT_TOLERANCE * limit), axis=1)
     np.maximum.at(errors, interval, np.where(np.isfinite(excess), excess, 0.0))
-    times = plan.transcription.point_times(plan.duration)
-    q, qd, qdd = active.interpolate(times)
-    replayed = samples(system, times, q, qd, qdd, plan.replay.passive_at(times))["tau"]
-    scale = np.where(np.isfinite(limit), limit, np.abs(fine["tau"]).max(axis=0))
-    ratio = np.max(np.abs(plan.tau - replayed) / (TORQUE_TOLERANCE * np.where(scale > 0, scale,
-                                                                              1.0)), axis=1)
+    times, ratios = torque_ratios(plan, plan.replay)
+    ratio = np.max(ratios, axis=1) / TORQUE_TOLERANCE
     at = np.clip(np.searchsorted(traj.t, times, side="right") - 1, 0, N - 1)
     np.maximum.at(errors, at, ratio)
     return errors

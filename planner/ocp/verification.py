@@ -134,8 +134,9 @@ def _excess(values, lower, upper, scale, t, problem) -> Check:
                  {"joint": problem.system.active[j], "t": float(t[i])})
 
 
-def torque_check(plan, replay: Replay) -> Check:
-    """The planned torques at the collocation points against the replayed motion's."""
+def torque_ratios(plan, replay: Replay) -> tuple[np.ndarray, np.ndarray]:
+    """The collocation points' times and, per point and joint, |planned - replayed torque| over
+    the torque limit (the peak replayed torque where a joint has none)."""
     problem, system = plan.problem, plan.system
     times = plan.transcription.point_times(plan.duration)
     q, qd, qdd = plan.active_trajectory().interpolate(times)
@@ -143,7 +144,13 @@ def torque_check(plan, replay: Replay) -> Check:
     scale = np.where(np.isfinite(problem.torque_limit), problem.torque_limit,
                      np.abs(replay.fine["tau"]).max(axis=0))
     scale = np.where(scale > 0, scale, 1.0)
-    ratio = np.abs(plan.tau - replayed) / scale
+    return times, np.abs(plan.tau - replayed) / scale
+
+
+def torque_check(plan, replay: Replay) -> Check:
+    """The planned torques at the collocation points against the replayed motion's."""
+    times, ratio = torque_ratios(plan, replay)
+    system = plan.system
     i, j = np.unravel_index(np.argmax(ratio), ratio.shape)
     return Check(float(ratio[i, j]), TORQUE_TOLERANCE, bool(ratio[i, j] <= TORQUE_TOLERANCE),
                  {"joint": system.active[j], "t": float(times[i])})
