@@ -9,6 +9,13 @@ function. The compile runs in a scratch folder beside the cache entries, each li
 into place when complete; an interrupt terminates the compilers and removes the folder
 (``planner.interrupts``), so that no partial entry is ever cached. Where no C compiler is
 available, ``compiler_available()`` says so and callers keep the interpreted function.
+
+``compile_in_background(functions)`` keeps the compile off a first solve's critical path: it
+writes the functions' serializations beside the cache and starts a detached
+``python -m planner.codegen`` that compiles them into the cache, for the next build (and for a
+built problem's next solve, which looks again). One pending marker per library keeps two
+processes from compiling the same one. Nothing starts in the background under CI
+(``CI`` set) or with ``PLANNER_BACKGROUND_COMPILE=0``; ``=1`` allows it even there.
 """
 
 from __future__ import annotations
@@ -17,6 +24,8 @@ import hashlib
 import os
 import shutil
 import subprocess
+import sys
+import time
 from contextlib import ExitStack
 from pathlib import Path
 
@@ -87,3 +96,74 @@ def compiled_many(functions: list[ca.Function], flags: tuple[str, ...] = FLAGS
                     raise RuntimeError(f"compiling {library.stem} failed: {error.decode()[:500]}")
                 interrupts.move_into_place(out, library)  # atomic: concurrent builders agree
     return [ca.external(f.name(), str(lib)) for f, lib in zip(functions, libraries, strict=True)]
+
+
+PENDING_TTL_S = 900.0  # a pending marker older than this is a compile that died
+
+
+def background_allowed() -> bool:
+    """Whether a compile may run in the background (not under CI unless asked for)."""
+    setting = os.environ.get("PLANNER_BACKGROUND_COMPILE")
+    if setting is not None:
+        return setting.strip() not in ("", "0", "false", "no")
+    return not os.environ.get("CI")
+
+
+def pending_path(library: Path) -> Path:
+    return library.with_suffix(".pending")
+
+
+def failed_path(library: Path) -> Path:
+    return library.with_suffix(".failed")
+
+
+def is_pending(library: Path) -> bool:
+    """A background compile of ``library`` is under way (its marker is fresh)."""
+    try:
+        age = time.time() - pending_path(library).stat().st_mtime
+    except FileNotFoundError:
+        return False
+    return age < PENDING_TTL_S
+
+
+def compile_in_background(functions: list[ca.Function], flags: tuple[str, ...] = FLAGS
+                          ) -> list[Path]:
+    """Start a detached process compiling the functions not yet cached nor pending (nor failed
+    before: its ``.failed`` file says why; remove it to try again); returns the libraries of all
+    the functions."""
+    libraries = [library_path(f, flags) for f in functions]
+    todo = [(f, lib) for f, lib in zip(functions, libraries, strict=True)
+            if not lib.exists() and not is_pending(lib) and not failed_path(lib).exists()]
+    if not todo or compiler() is None:
+        return libraries
+    markers = []
+    for function, library in todo:
+        marker = pending_path(library)
+        tmp = marker.with_suffix(f".{os.getpid()}.tmp")
+        tmp.write_text(function.serialize())
+        os.replace(tmp, marker)  # the marker holds the function to compile
+        markers.append(str(marker))
+    subprocess.Popen([sys.executable, "-m", "planner.codegen", *flags, "--", *markers],
+                     start_new_session=True, stdin=subprocess.DEVNULL,
+                     stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, close_fds=True)
+    return libraries
+
+
+def _compile_pending(flags: tuple[str, ...], markers: list[Path]) -> None:
+    """The background process: compile each marker's function, then remove the marker; a
+    failure is left in a ``.failed`` file beside it (so that it is not retried every run)."""
+    os.nice(19)  # the solve that started it comes first
+    try:
+        functions = [ca.Function.deserialize(marker.read_text()) for marker in markers]
+        compiled_many(functions, flags)
+    except (RuntimeError, OSError) as error:
+        for marker in markers:
+            failed_path(marker).write_text(f"{error}\n")
+    finally:
+        for marker in markers:
+            marker.unlink(missing_ok=True)
+
+
+if __name__ == "__main__":
+    split = sys.argv.index("--")
+    _compile_pending(tuple(sys.argv[1:split]), [Path(a) for a in sys.argv[split + 1:]])

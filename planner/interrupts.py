@@ -61,6 +61,7 @@ _lock = threading.Lock()
 _temporaries: set[Path] = set()
 _children: set[subprocess.Popen] = set()
 _activities: list[str] = []
+_phases: dict[str, float] = {}
 _interrupted: list[int] = []  # the signal, once one arrived
 
 
@@ -140,13 +141,22 @@ def _flush() -> None:
 
 @contextmanager
 def activity(label: str) -> Iterator[None]:
-    """Name what the block does (the interrupt's line names the innermost)."""
+    """Name what the block does (the interrupt's line names the innermost); its wall time is
+    added to ``phase_seconds()[label]``."""
     _activities.append(label)
     _log(label)
+    start = time.perf_counter()
     try:
         yield
     finally:
+        _phases[label] = _phases.get(label, 0.0) + time.perf_counter() - start
         _activities.pop()
+
+
+def phase_seconds() -> dict[str, float]:
+    """Wall time spent in each activity so far in this process (nested ones included in
+    their parents'), for the benchmarks' first-solve phases."""
+    return dict(_phases)
 
 
 def _log(line: str) -> None:

@@ -7,6 +7,7 @@ import os
 import platform
 import sys
 import time
+from pathlib import Path
 
 from planner.interrupts import run_child, temporary_directory
 from planner.version import __version__
@@ -25,12 +26,29 @@ def machine() -> dict:
 
 def fresh_process(args: list[str], timeout: float = 7200) -> tuple[float, dict | None, str]:
     """Run ``python ARGS`` in a fresh process with an empty compile cache: (wall time, the JSON
-    object its last output line holds or None, the last line of its errors)."""
+    object its last output line holds or None, the last line of its errors). A compile the
+    process left running in the background (``codegen.compile_in_background``) is waited for,
+    so that it does not run into the next measurement; its time after the process ended is
+    the JSON's ``background_compile_s``."""
     with temporary_directory() as cache:  # both removed and killed by an interrupt
         env = {**os.environ, "PLANNER_CACHE": str(cache)}
         start = time.perf_counter()
         out = run_child([sys.executable, *args], env=env, text=True, timeout=timeout)
         wall = time.perf_counter() - start
+        background = _wait_for_background_compiles(cache)
     if out.returncode != 0:
         return wall, None, out.stderr.strip().splitlines()[-1] if out.stderr.strip() else "?"
-    return wall, json.loads(out.stdout.strip().splitlines()[-1]), ""
+    result = json.loads(out.stdout.strip().splitlines()[-1])
+    if background is not None:
+        result["background_compile_s"] = background
+    return wall, result, ""
+
+
+def _wait_for_background_compiles(cache: Path, timeout: float = 900.0) -> float | None:
+    """Seconds until no compile is pending in ``cache`` (None: none was)."""
+    start = time.perf_counter()
+    if not any(cache.rglob("*.pending")):
+        return None
+    while any(cache.rglob("*.pending")) and time.perf_counter() - start < timeout:
+        time.sleep(0.1)
+    return time.perf_counter() - start

@@ -37,9 +37,12 @@ _FIRST_SOLVE = """
 import json, sys, time
 start = time.perf_counter()
 import planner
-from planner.interrupts import run
-plan = run(lambda: planner.solve(sys.argv[1], quiet=True), "the first solve")
+from planner.interrupts import phase_seconds, run
+from planner.ocp import pipeline
+imported = time.perf_counter() - start
+plan = run(lambda: pipeline.solve(sys.argv[1], quiet=True), "the first solve")
 print(json.dumps({"inside_s": time.perf_counter() - start, "status": plan.status,
+                  "import_s": imported, "phases": phase_seconds(),
                   "iterations": plan.iterations, "build_s": plan.build_time_s,
                   "ipopt_s": plan.solve_time_s, "replay_s": plan.replay_time_s,
                   "intervals": plan.transcription.intervals,
@@ -273,6 +276,7 @@ def markdown(results: dict, quick: bool) -> str:
         "|---|---|---|---|---|---|---|---|---|---|",
     ]
     lines += _solve_rows(results)
+    lines += _first_solve_section(results)
     lines += _gate_section(results)
     lines += _warm_start_section(results)
     lines += _ipopt_time_section(results)
@@ -295,6 +299,42 @@ def _solve_rows(results: dict) -> list[str]:
             f"{default['ipopt_s']:.2f} | {default['iterations']} | "
             f"{default['ms_per_iteration']:.1f} | {default['replay_s']:.2f} | "
             f"{default['status']} | {default['replay_deviation']:.1e} |")
+    return lines
+
+
+FIRST_PHASES = (("system", "building the system"), ("NLP", "transcribing the NLP"),
+                ("compile", "compiling C code"), ("warm start", "computing the warm start"),
+                ("IPOPT", "solving with IPOPT"), ("replay", "replaying the plan"))
+
+
+def _first_solve_section(results: dict) -> list[str]:
+    """The first solve of each case by phase (summed over its grids), from the fresh
+    process's own clock."""
+    lines = ["", "## First solve by phase", "",
+             "The **first** column above, split by phase inside the process (each summed over "
+             "the grids the gate tried): imports; the system (URDF, base, partition); the NLP "
+             "(symbolic functions, transcription, derivative assembly; a foreground C compile is "
+             "listed apart and included); warm start; IPOPT; the replay and its checks; the "
+             "rest (start-up, plans, refinement decisions). Where `solver.compile: auto` meets "
+             "large uncached derivatives, the first solve runs them interpreted and compiles "
+             "them in the background for the next run (**background** = how long that compile "
+             "ran on after the first solve ended).", "",
+             "| case | grids | import | " + " | ".join(n for n, _ in FIRST_PHASES)
+             + " | rest | first [s] | background [s] |",
+             "|---|---|---|" + "---|" * len(FIRST_PHASES) + "---|---|---|"]
+    for name, c in results["cases"].items():
+        first = c["first"]
+        if "phases" not in first:
+            continue
+        phases = first["phases"]
+        cells = [phases.get(label, 0.0) for _, label in FIRST_PHASES]
+        inner = [v for (n, _), v in zip(FIRST_PHASES, cells, strict=True) if n != "compile"]
+        rest = first["wall_s"] - first["import_s"] - sum(inner)
+        background = first.get("background_compile_s")
+        lines.append(f"| {name} | {first.get('refinements', 0) + 1} | {first['import_s']:.2f} | "
+                     + " | ".join(f"{v:.2f}" for v in cells) + f" | {rest:.2f} | "
+                     f"{first['wall_s']:.2f} | "
+                     + ("-" if background is None else f"{background:.1f}") + " |")
     return lines
 
 

@@ -44,31 +44,51 @@ def mapped(function: ca.Function, K: int, work: float | None = None) -> ca.Funct
 
 
 def maybe_compiled(functions: list[ca.Function], setting: bool | str, *, name: str, label: str,
-                   quiet: bool) -> tuple[list[ca.Function], bool]:
+                   quiet: bool) -> tuple[list[ca.Function], bool, list | None]:
     """The per-point derivative functions, compiled to C when asked (``compile: true``), or with
-    ``auto`` when already cached or large (the compile is paid once per system, then cached on
-    disk); and whether they were."""
+    ``auto`` when already cached or large; whether they were; and, where ``auto`` left a large
+    set interpreted for now, the libraries a background compile is writing (None otherwise).
+
+    ``auto`` on a large uncached set compiles in the background where that is allowed
+    (``codegen.background_allowed``): the first solve runs interpreted (P3: 25.6 ms per
+    Hessian map against 2.1 ms compiled, ~0.6 s per solve, where the compile takes 6-12 s),
+    and the next build, or the next solve of this one, uses the library."""
     if setting is False:
-        return functions, False
+        return functions, False, None
     if not codegen.compiler_available():
         if setting is True:
             raise InputError("no C compiler found (install gcc, or set CC)", file=label,
                              field="solver.compile")
-        return functions, False
+        return functions, False, None
     large = sum(f.n_instructions() for f in functions) > COMPILE_ABOVE
     cached = all(map(codegen.is_cached, functions))
-    if setting == "auto" and not (large or cached):
-        return functions, False
+    if setting == "auto" and not cached:
+        if not large:
+            return functions, False, None
+        if codegen.background_allowed():
+            if not quiet:
+                print(f"planner: compiling the per-point derivatives of {name} in the "
+                      f"background (cached in {codegen.cache_dir()}); interpreted meanwhile",
+                      file=sys.stderr, flush=True)
+            return functions, False, codegen.compile_in_background(functions)
     if not cached and not quiet:
         print(f"planner: compiling the per-point derivatives of {name} with "
               f"{codegen.compiler()} (once; cached in {codegen.cache_dir()})",
               file=sys.stderr, flush=True)
     try:
-        return codegen.compiled_many(list(functions)), True
+        return codegen.compiled_many(list(functions)), True, None
     except (RuntimeError, OSError) as error:
         print(f"planner: compiling failed ({str(error).splitlines()[0]}); using the "
               "interpreted functions", file=sys.stderr)
-        return functions, False
+        return functions, False, None
+
+
+def loaded(functions: list[ca.Function], libraries: list) -> list[ca.Function] | None:
+    """The compiled functions from ``libraries`` once they all exist, else None."""
+    if not all(library.exists() for library in libraries):
+        return None
+    return [ca.external(f.name(), str(lib)) for f, lib in zip(functions, libraries,
+                                                               strict=True)]
 
 
 class PolynomialRows:

@@ -173,7 +173,7 @@ class CollocationNLP:
         self.derivatives = "casadi" if problem.free_time else \
             (derivatives or settings.derivatives)
         self.compile = settings.compile if compile is None else compile
-        self.quiet, self.compiled = quiet, False
+        self.quiet, self.compiled, self._pending = quiet, False, None
         self.costs = costs.CostSum(problem)
         self.uses_equilibrium = bool(problem.weights.residual_vibration and problem.gravity_acts)
         self.layout = self._layout(midpoints)
@@ -418,42 +418,74 @@ class CollocationNLP:
     def _structured(self, quadratic, u) -> dict:
         """Custom ``jac_g`` and ``hess_lag`` assembled from per-point functions."""
         layout, w, par = self.layout, self.w, self.parameters.mx
-        nw, K = layout.size, self.transcription.points
+        nw = layout.size
         ws, ps = ca.SX.sym("w", nw), self.parameters.sx
         as_sx = ca.Function("as_sx", [w, par], [ca.vec(self._points), quadratic, u,
                                                 self._linear]).expand()
         Z_s, quad_s, u_s, defects_s = as_sx(ws, ps)
-        A = dv.PolynomialRows.affine(ca.jacobian(Z_s, ws), ps, self.parameters.index("T"))
-        D = ca.Function("D", [ps], [ca.jacobian(defects_s, ws)])  # linear rows = D w
-        Q = ca.Function("Q", [ps], [ca.triu(ca.hessian(quad_s, ws)[0])])
-        U = ca.Function("U", [ws], [ca.jacobian(u_s, ws)])(np.zeros(nw))  # u = U w
-        z_size = 3 * layout.nv
-        T = self.parameters.of(par, "T")
         lift_wrench = layout.n_wrench > 0 and self.problem.wrench_mode
         pf = PointFunctions.of(self.system)
         functions = [pf.point_jacobian(lift_wrench), pf.point_hessian(lift_wrench)]
         if self.conserved:
             functions += [pf.momentum_jacobian(self.conserved),
                           pf.momentum_hessian(self.conserved)]
-        compiled, self.compiled = dv.maybe_compiled(functions, self.compile,
-                                                    name=self.system.name,
-                                                    label=self.problem.label, quiet=self.quiet)
+        self._parts = {
+            "A": dv.PolynomialRows.affine(ca.jacobian(Z_s, ws), ps, self.parameters.index("T")),
+            "D": ca.Function("D", [ps], [ca.jacobian(defects_s, ws)]),  # linear rows = D w
+            "Q": ca.Function("Q", [ps], [ca.triu(ca.hessian(quad_s, ws)[0])]),
+            "U": ca.Function("U", [ws], [ca.jacobian(u_s, ws)])(np.zeros(nw)),  # u = U w
+            "u": u, "functions": functions, "scatters": {}}
+        compiled, self.compiled, self._pending = dv.maybe_compiled(
+            functions, self.compile, name=self.system.name, label=self.problem.label,
+            quiet=self.quiet)
+        return self._derivative_functions(compiled)
+
+    def upgrade(self) -> bool:
+        """Swap in the compiled per-point derivatives once a background compile has cached
+        them (the same functions: the solution agrees to round-off); whether it did."""
+        if not self._pending or self.derivatives != "structured":
+            return False
+        compiled = dv.loaded(self._parts["functions"], self._pending)
+        if compiled is None:
+            return False
+        self.compiled, self._pending = True, None
+        self._derivative_options = self._derivative_functions(compiled)
+        self._options.update(self._derivative_options)
+        self._solvers.clear()
+        self.solver = self._solver(self.quiet, cold=False)
+        return True
+
+    def _derivative_functions(self, compiled: list[ca.Function]) -> dict:
+        """``jac_g`` and ``hess_lag`` over the per-point functions ``compiled`` (the scatter
+        matrices are computed once, reused by ``upgrade``)."""
+        parts, w, par = self._parts, self.w, self.parameters.mx
+        A, u, nw, K = parts["A"], parts["u"], self.layout.size, self.transcription.points
         # compiled code runs 5-15x faster than CasADi's interpreter: that much less work to
         # share between threads
         work = [f.n_instructions() / (dv.COMPILED_SPEEDUP if self.compiled else 1.0)
-                for f in functions]
+                for f in parts["functions"]]
+        z_size = 3 * self.layout.nv
+        T = self.parameters.of(par, "T")
         Zm = ca.reshape(self._points, z_size, K)
         jac, hess, lam_f, lam_g = self._point_derivatives(A, compiled, work, Zm, T)
         weight_f = lam_f * self.scale  # the objective's weight in the Lagrangian
-        jac_T, hess_T = self._terminal_derivatives(u, U, weight_f, lam_g)
-        jac = jac + ca.vertcat(D(par), ca.MX(self.g.shape[0] - self.n_linear - jac_T.shape[0],
-                                             nw), jac_T)
-        hess = hess + weight_f * Q(par) + hess_T
+        jac_T, hess_T = self._terminal_derivatives(u, parts["U"], weight_f, lam_g)
+        jac = jac + ca.vertcat(parts["D"](par),
+                               ca.MX(self.g.shape[0] - self.n_linear - jac_T.shape[0], nw),
+                               jac_T)
+        hess = hess + weight_f * parts["Q"](par) + hess_T
         if self.conserved:
             jac_h, hess_h = self._momentum_derivatives(A, compiled[2:], work[2:], Zm, lam_g)
             jac, hess = jac + jac_h, hess + hess_h
         return {"jac_g": ca.Function("jac_g", [w, par], [self.g, jac]),
                 "hess_lag": ca.Function("hess_lag", [w, par, lam_f, lam_g], [hess])}
+
+    def _scatter(self, key: str, make):
+        """A scatter matrix and its global pattern, computed once per NLP."""
+        scatters = self._parts["scatters"]
+        if key not in scatters:
+            scatters[key] = make()
+        return scatters[key]
 
     def _point_derivatives(self, A, compiled, work, Zm, T):
         """The point rows' Jacobian (scattered, plus the constant -I of the lifted variables)
@@ -462,9 +494,10 @@ class CollocationNLP:
         jac_pt, hess_pt = compiled[:2]
         ng = self.g.shape[0]
         row_offsets = np.arange(K) * rows_pt + self.first_point_row
-        S_J, J_global = dv.jacobian_scatter(A, z_size, jac_pt.sparsity_out(0), row_offsets, K,
-                                            ng)
-        S_H, H_global = dv.hessian_scatter(A, z_size, hess_pt.sparsity_out(0), K)
+        S_J, J_global = self._scatter("J", lambda: dv.jacobian_scatter(
+            A, z_size, jac_pt.sparsity_out(0), row_offsets, K, ng))
+        S_H, H_global = self._scatter("H", lambda: dv.hessian_scatter(
+            A, z_size, hess_pt.sparsity_out(0), K))
         J_vals = dv.nonzeros(dv.mapped(jac_pt, K, work[0])(Zm))
         jac = dv.scattered(S_J, J_global, J_vals, T) + self._lifted_jacobian()
         lam_f, lam_g = ca.MX.sym("lam_f"), ca.MX.sym("lam_g", ng)
@@ -500,11 +533,12 @@ class CollocationNLP:
         assert A_knots.degree == 0, "knot values are variables, whatever T"
         Z_knots = Zm[:, 1:N + 1]
         ng = self.g.shape[0]
-        S_Jh, Jh_global = dv.jacobian_scatter(A_knots, z_size, jac_h.sparsity_out(0),
-                                              self.n_linear + np.arange(N) * n_c, N, ng)
+        S_Jh, Jh_global = self._scatter("Jh", lambda: dv.jacobian_scatter(
+            A_knots, z_size, jac_h.sparsity_out(0), self.n_linear + np.arange(N) * n_c, N, ng))
         J_h = dv.nonzeros(dv.mapped(jac_h, N, work[0])(Z_knots))
         lam_h = ca.reshape(lam_g[self.n_linear:self.first_point_row], n_c, N)
-        S_Hh, Hh_global = dv.hessian_scatter(A_knots, z_size, hess_h.sparsity_out(0), N)
+        S_Hh, Hh_global = self._scatter("Hh", lambda: dv.hessian_scatter(
+            A_knots, z_size, hess_h.sparsity_out(0), N))
         H_h = dv.nonzeros(dv.mapped(hess_h, N, work[1])(Z_knots, lam_h))
         return (dv.scattered(S_Jh, Jh_global, J_h, None),
                 dv.scattered(S_Hh, Hh_global, H_h, None))

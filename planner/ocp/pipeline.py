@@ -63,9 +63,11 @@ class Problem:
         self._nlp_options = nlp_options
         self._cache = {} if cache is None else cache  # reactionless paths, by task
         with activity("building the problem"):
-            self.system = system or build_system(case)
-            self.problem = self._resolve(case, resolved)
-            self.nlp = self._build()
+            with activity("building the system"):
+                self.system = system or build_system(case)
+                self.problem = self._resolve(case, resolved)
+            with activity("transcribing the NLP"):
+                self.nlp = self._build()
 
     def _resolve(self, case: Case, resolved: PlanningProblem | None = None
                  ) -> PlanningProblem:
@@ -99,6 +101,7 @@ class Problem:
                             warm_start=None if isinstance(warm_start, Plan) else warm_start)
         problem = self.problem if case is self.case else self._resolve(case)
         self.nlp.check(problem)
+        self.nlp.upgrade()  # a background compile may have finished since the build
         spec = warm_start if isinstance(warm_start, Plan) else problem.settings.warm_start
         return solve_once(self.nlp, problem, spec, quiet=quiet, extra=extra, cache=self._cache,
                           case=case)

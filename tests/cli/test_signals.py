@@ -116,9 +116,9 @@ def test_while_building(tmp_path):
     """The symbolic functions of the spatial model take seconds to build."""
     out = tmp_path / "out"
     outcome = interrupt(["solve", str(SPATIAL), "--set", "solver.compile=false", "--out",
-                         str(out)], tmp_path, at="building the problem", delay=0.3,
+                         str(out)], tmp_path, at="transcribing the NLP", delay=0.3,
                         signum=signal.SIGINT)
-    assert_interrupted(outcome, signal.SIGINT, "building the problem")
+    assert_interrupted(outcome, signal.SIGINT, "transcribing the NLP")
     assert not out.exists()
     assert not temporaries(tmp_path)
 
@@ -129,7 +129,8 @@ def test_while_compiling(tmp_path, signum):
     """An empty cache: the spatial model's derivatives are compiled (seconds of cc). No library
     is cached, the scratch folder is gone and so are the compilers and their temporary files."""
     cache = tmp_path / "cache"
-    outcome = interrupt(["solve", str(SPATIAL), "--quiet", "--out", str(tmp_path / "out")],
+    outcome = interrupt(["solve", str(SPATIAL), "--quiet", "--set", "solver.compile=true",
+                         "--out", str(tmp_path / "out")],
                         tmp_path, at="compiling C code", delay=0.5, signum=signum)
     assert_interrupted(outcome, signum, "compiling C code")
     entries = list(cache.rglob("*"))

@@ -1,0 +1,107 @@
+"""The C compile of the per-point derivatives: cached by content, and off a first solve's
+critical path (compiled in the background, swapped into a built problem when it is ready)."""
+
+from __future__ import annotations
+
+import os
+import time
+
+import casadi as ca
+import numpy as np
+import pytest
+from support import ROOT
+
+from planner import codegen
+from planner.ocp import derivatives
+from planner.ocp.pipeline import build
+
+FLEXIBLE_2R = ROOT / "problems/flexible_base/flexible_2r.yaml"
+
+
+@pytest.fixture
+def cache(tmp_path, monkeypatch):
+    monkeypatch.setenv("PLANNER_CACHE", str(tmp_path))
+    return tmp_path
+
+
+def _eventually(condition, timeout: float = 120.0) -> bool:
+    end = time.monotonic() + timeout
+    while time.monotonic() < end:
+        if condition():
+            return True
+        time.sleep(0.2)
+    return condition()
+
+
+def test_a_built_problem_swaps_in_the_background_compile(cache, monkeypatch):
+    """``auto`` on a large uncached set: the first solve runs interpreted while a detached
+    process compiles; the next solve of the same built problem runs compiled, to the same plan
+    (round-off apart), and a new build finds the library at once."""
+    monkeypatch.setenv("PLANNER_BACKGROUND_COMPILE", "1")
+    monkeypatch.setattr(derivatives, "COMPILE_ABOVE", 0)  # P2's functions count as large
+    problem = build(FLEXIBLE_2R)
+    assert not problem.nlp.compiled
+    pending = problem.nlp._pending
+    assert pending and all(codegen.is_pending(lib) or lib.exists() for lib in pending)
+    first = problem.solve()
+    assert not first.solver_stats["compiled"]
+    assert _eventually(lambda: all(lib.exists() for lib in pending))
+    assert _eventually(lambda: not list(cache.rglob("*.pending")))
+    second = problem.solve()
+    assert second.solver_stats["compiled"] and problem.build_count == 1
+    assert first.status == second.status == "optimal"
+    assert second.iterations == first.iterations
+    # compiled and interpreted evaluations differ in the last bits only
+    assert second.objective["total"] == pytest.approx(first.objective["total"], rel=1e-9)
+    assert np.allclose(second.trajectory.pos, first.trajectory.pos, rtol=0, atol=1e-9)
+    again = build(FLEXIBLE_2R)
+    assert again.nlp.compiled and again.nlp._pending is None
+
+
+def test_nothing_runs_in_the_background_under_ci(cache, monkeypatch):
+    monkeypatch.delenv("PLANNER_BACKGROUND_COMPILE", raising=False)
+    monkeypatch.setenv("CI", "true")
+    assert not codegen.background_allowed()
+    monkeypatch.setattr(derivatives, "COMPILE_ABOVE", 0)
+    problem = build(FLEXIBLE_2R)  # compiled now, as before
+    assert problem.nlp.compiled and problem.nlp._pending is None
+    assert not list(cache.rglob("*.pending"))
+    monkeypatch.setenv("PLANNER_BACKGROUND_COMPILE", "1")
+    assert codegen.background_allowed()
+    monkeypatch.setenv("PLANNER_BACKGROUND_COMPILE", "0")
+    monkeypatch.delenv("CI")
+    assert not codegen.background_allowed()
+
+
+def _function(name: str) -> ca.Function:
+    x = ca.SX.sym("x", 3)
+    return ca.Function(name, [x], [ca.sin(x) * x[0] + 1.0])
+
+
+def test_a_failed_background_compile_says_why_and_is_not_retried(cache, monkeypatch):
+    monkeypatch.setenv("CC", "false")  # a compiler that always fails
+    function = _function("fails_to_compile")
+    [library] = codegen.compile_in_background([function])
+    failed = codegen.failed_path(library)
+    assert _eventually(failed.exists)
+    assert "failed" in failed.read_text()
+    assert _eventually(lambda: not codegen.pending_path(library).exists())
+    assert not library.exists()
+    codegen.compile_in_background([function])
+    assert not codegen.pending_path(library).exists()  # not started again
+
+
+def test_a_stale_pending_marker_does_not_block_a_compile(cache):
+    function = _function("stale_marker")
+    library = codegen.library_path(function)
+    marker = codegen.pending_path(library)
+    marker.write_text("from a process that died")
+    assert codegen.is_pending(library)
+    old = time.time() - codegen.PENDING_TTL_S - 1.0
+    os.utime(marker, (old, old))
+    assert not codegen.is_pending(library)
+    codegen.compile_in_background([function])
+    assert _eventually(library.exists)
+    x = np.array([0.3, -0.2, 1.1])
+    compiled = ca.external(function.name(), str(library))
+    assert np.allclose(np.array(compiled(x)), np.array(function(x)), rtol=0, atol=1e-15)
