@@ -277,16 +277,44 @@ def compare(args) -> int:
 
 
 def animate(args) -> int:
-    from planner.io.animate import animate_plan
     from planner.io.results import read_plan
 
     path = Path(args.solution)
-    plan = read_plan(path)
-    out = Path(args.out) if args.out else path.parent / "animation.gif"
-    if args.fps <= 0:
+    if args.fps is not None and not args.fps > 0:
         raise InputError("must be positive", field="--fps")
-    animate_plan(plan, out, fps=args.fps)
-    print(f"wrote {out}")
+    if args.keyframes and not 2 <= args.keyframe_count <= 12:
+        raise InputError("must be between 2 and 12", field="--keyframe-count")
+    if args.out and args.keyframes and not args.html:
+        raise InputError("names the GIF or (with --html) the page; the strip's file is "
+                         "--keyframes", field="--out")
+    plan = read_plan(path)
+    if not args.html and not args.keyframes:
+        from planner.io.animate import animate_plan
+
+        out = Path(args.out) if args.out else path.parent / "animation.gif"
+        animate_plan(plan, out, fps=args.fps or 15.0)
+        print(f"wrote {out}")
+        return EXIT_OK
+    return _animate_3d(plan, path, args)
+
+
+def _animate_3d(plan, path: Path, args) -> int:
+    from planner.io.html_view import write_html
+    from planner.io.keyframes import write_keyframes
+    from planner.io.scene import plan_scene
+
+    scene = plan_scene(plan, args.fps or 30.0)
+    for warning in scene.warnings:
+        print(f"planner: warning: {warning}", file=sys.stderr)
+    written = []
+    if args.html:
+        written.append(write_html(scene, Path(args.out) if args.out else path.parent / "view.html"))
+    if args.keyframes:
+        written.append(write_keyframes(scene, args.keyframes, args.keyframe_count))
+    visuals = sum(item.kind in ("visual", "missing") for item in scene.items)
+    print(f"wrote {', '.join(map(str, written))} ({visuals} URDF visuals"
+          + (f", {sum(item.kind == 'missing' for item in scene.items)} drawn as boxes"
+             if any(item.kind == "missing" for item in scene.items) else "") + ")")
     return EXIT_OK
 
 

@@ -158,13 +158,29 @@ def _compare(sub) -> None:
 
 
 def _animate(sub) -> None:
-    anim = sub.add_parser("animate", help="a stick-figure GIF of a plan",
-                          description="Animate a solution: links from Pinocchio's frame "
-                                      "placements, the base body as a box, the end-effector "
-                                      "trace, a clock; 2D for planar models, 3D otherwise.")
+    anim = sub.add_parser(
+        "animate", help="a plan as a stick-figure GIF, or a 3D page with the robot's meshes",
+        description="Animate a solution. By default a stick-figure GIF: links from Pinocchio's "
+                    "joint placements, the base body as a box, the end-effector trace, a clock; "
+                    "2D for planar models, 3D otherwise. --html writes instead one "
+                    "self-contained HTML page (works offline) that plays the plan in 3D with "
+                    "the URDF's visuals (meshes, boxes, cylinders, spheres; sticks for links "
+                    "without visuals), the base body, the end-effector trace, a time slider "
+                    "and play/pause; --keyframes writes a PNG strip of the same scene at a few "
+                    "times. A visual mesh that cannot be found or read is drawn as a box, "
+                    "with one warning.")
     anim.add_argument("solution", metavar="SOLUTION.json")
-    anim.add_argument("--out", metavar="FILE.gif", help="default: animation.gif beside it")
-    anim.add_argument("--fps", type=float, default=15.0, help="frames per second (15)")
+    anim.add_argument("--out", metavar="FILE",
+                      help="the GIF (default animation.gif beside the solution) or, with "
+                           "--html, the page (default view.html beside it)")
+    anim.add_argument("--fps", type=float, default=None,
+                      help="GIF frames per second (15); with --html, samples of the motion "
+                           "per second (30, interpolated between samples)")
+    anim.add_argument("--html", action="store_true", help="write the 3D page instead of the GIF")
+    anim.add_argument("--keyframes", metavar="FILE.png",
+                      help="also (or, without --html, only) write a PNG strip of keyframes")
+    anim.add_argument("--keyframe-count", type=int, default=4, metavar="N",
+                      help="keyframes in the strip, evenly spaced from t = 0 to T (4)")
     anim.set_defaults(run=commands.animate)
 
 

@@ -10,6 +10,7 @@ import numpy as np
 import pinocchio as pin
 
 from planner.interrupts import atomic_path
+from planner.io.scene import plan_configurations, principal_box, sample_times
 
 
 class Skeleton:
@@ -23,12 +24,14 @@ class Skeleton:
         # the arm's joints: everything below the joint carrying the base body
         self.joints = [j for j in range(base + 1, model.njoints)]
         inertia = model.inertias[base]
-        self.box = _box_size(inertia) if inertia.mass > 0 else np.array([0.2, 0.2, 0.2])
+        self.box = principal_box(inertia)[0] if inertia.mass > 0 else np.array([0.2, 0.2, 0.2])
         self.box_center = np.asarray(inertia.lever, dtype=float)
 
     def at(self, p, q) -> dict:
+        return self.at_configuration(self.system.full_configuration(p, q))
+
+    def at_configuration(self, x) -> dict:
         s, model, data = self.system, self.model, self.data
-        x = s.full_configuration(p, q)
         pin.forwardKinematics(model, data, x)
         pin.updateFramePlacements(model, data)
         base = data.oMi[s.base_joint_id]
@@ -54,14 +57,6 @@ class Skeleton:
             abs(abs(self.data.oMi[j].rotation[:, 2] @ np.array([0, 0, 1.0])) - 1) < 1e-9
             for j in self.joints)
         return bool(np.ptp(z) < 1e-9 and axes_z)
-
-
-def _box_size(inertia) -> np.ndarray:
-    """Sides of the uniform box with this mass and rotational inertia (about the COM)."""
-    moments = np.linalg.eigvalsh(np.asarray(inertia.inertia, dtype=float))
-    total = moments.sum()
-    sides = np.sqrt(np.maximum(6.0 * (total - 2 * moments) / inertia.mass, 1e-4))
-    return np.clip(sides, 0.05, None)
 
 
 def _box_corners(size: np.ndarray) -> np.ndarray:
@@ -148,18 +143,16 @@ def _render(panels, times, out: Path, fps: float) -> Path:
 
 def animate_plan(plan, out: str | Path, fps: float = 15.0) -> Path:
     """The planned motion (active and passive coordinates through the scheme's interpolant)."""
-    times = np.linspace(0.0, plan.duration, max(2, int(plan.duration * fps) + 1))
+    times = sample_times(plan.duration, fps)
     skeleton = Skeleton(plan.system)
-    samples = _frames(skeleton, lambda t: plan.sample("p", t), lambda t: plan.sample("q", t),
-                      times)
+    samples = [skeleton.at_configuration(x) for x in plan_configurations(plan, times)]
     return _render([(f"{plan.system.name} ({plan.status})", skeleton, samples)], times,
                    Path(out), fps)
 
 
 def animate_comparison(comparison, out: str | Path, fps: float = 15.0) -> Path:
     """The replayed motions of ``planner compare`` side by side (each with its ``label``)."""
-    T = comparison.plan.duration
-    times = np.linspace(0.0, T, max(2, int(T * fps) + 1))
+    times = sample_times(comparison.plan.duration, fps)
     panels = []
     for motion in comparison.motions.values():
         fine = motion.replay.fine
