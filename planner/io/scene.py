@@ -142,6 +142,9 @@ def _resolved_urdf(urdf_path: Path, dirs: list[Path], loader) -> tuple[str, set,
             ET.SubElement(geometry, "box", size=" ".join([str(MISSING_SIDE)] * 3))
             missing.add((link.get("name"), index))
             notes.append(f"{link.get('name')} ({uri}: {'unreadable' if path else 'not found'})")
+    for joint in root.iter("joint"):  # urdfdom refuses these without a limit; the geometry
+        if joint.get("type") in ("revolute", "prismatic") and joint.find("limit") is None:
+            ET.SubElement(joint, "limit", effort="0", velocity="0")  # does not need one
     return ET.tostring(root, encoding="unicode"), missing, notes
 
 

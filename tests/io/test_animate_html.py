@@ -26,7 +26,14 @@ from support import DATA, PROBLEMS
 from planner.case import case_from_dict
 from planner.cli import main
 from planner.io.results import resolved_case
-from planner.io.scene import box_mesh, cylinder_mesh, scene_at, scene_parts, sphere_mesh
+from planner.io.scene import (
+    box_mesh,
+    cylinder_mesh,
+    load_visuals,
+    scene_at,
+    scene_parts,
+    sphere_mesh,
+)
 from planner.jsonio import dumps
 from planner.model.urdf import build_system
 
@@ -240,6 +247,20 @@ def test_a_missing_mesh_is_a_box_and_one_warning(tmp_path, capsys, rng):
     x = ours.full_configuration(rng.uniform(-1, 1, 6), rng.uniform(-2, 2, 3))
     np.testing.assert_array_equal(pin.crba(ours.model, ours.model.createData(), x),
                                   pin.crba(theirs.model, theirs.model.createData(), x))
+
+
+def test_the_geometry_reads_a_urdf_whatever_its_joint_limits(tmp_path):
+    """A revolute joint without <limit> (urdfdom refuses it) does not stop the visuals."""
+    copy = tmp_path / "mesh_arm"
+    shutil.copytree(ARM_DIR, copy)
+    urdf = copy / "urdf/mesh_arm.urdf"
+    root = ET.parse(urdf).getroot()
+    joint = next(j for j in root.findall("joint") if j.get("name") == "joint1")
+    joint.remove(joint.find("limit"))
+    ET.ElementTree(root).write(urdf)
+    model = pin.buildModelFromUrdf(str(ARM_URDF))  # the same tree, as the system loads it
+    geometry, boxes, warnings = load_visuals(urdf, model, [copy.parent])
+    assert len(geometry.geometryObjects) == ARM_VISUALS and not boxes and not warnings
 
 
 def test_animate_options_are_checked(tmp_path):
