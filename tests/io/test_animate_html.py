@@ -287,6 +287,10 @@ def test_keyframes_of_a_solved_plan(tmp_path):
     panels = [image[:, i * width:(i + 1) * width] for i in range(3)]
     assert all((panel < 200).sum() > 200 for panel in panels)  # something drawn in each
     assert np.abs(panels[0] - panels[2]).mean() > 1.0  # the arm moved between t = 0 and T
+    assert main(["animate", str(out / "solution.json"), "--html"]) == 0
+    page = page_scene(out / "view.html")
+    assert page["planar"] and page["duration"] == 5.0  # opens looking down on the x-y plane
+    assert sorted({it["kind"] for it in page["items"]}) == ["base", "joint", "stick"]
 
 
 # -- the page in headless Chromium ----------------------------------------------------------------
