@@ -12,7 +12,7 @@ CASE   ?= problems/flexible_base/flexible_2r.yaml
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
-	$(BIN)/python -m pip install --quiet -e '.[test]'
+	$(BIN)/python -m pip install --quiet -e '.[test,robots]'
 	touch $(STAMP)
 
 install: $(STAMP)

@@ -215,7 +215,9 @@ class Payload(Strict):
 class ModelSpec(Strict):
     """The ``model:`` section: which robot, which coordinates are passive, the operational point."""
 
-    urdf: Path
+    urdf: Path | None = None
+    robot: str | None = None  # an example-robot-data robot by name (the extra ``robots``)
+    package_dirs: list[Path] = Field(default_factory=list)  # for package:// URIs
     base: BaseSpec = Field(default_factory=BaseSpec)
     passive_joints: list[PassiveJoint] = Field(default_factory=list)
     secondary_joints: list[str] = Field(default_factory=list)
@@ -235,6 +237,15 @@ class ModelSpec(Strict):
     @classmethod
     def _frame_alone(cls, value: Any) -> Any:
         return {"frame": value} if isinstance(value, str) else value
+
+    @model_validator(mode="after")
+    def _one_robot(self) -> ModelSpec:
+        if self.urdf is not None and self.robot is not None:
+            raise FieldError("give model.urdf or model.robot, not both", field="robot")
+        if self.urdf is None and self.robot is None:
+            raise FieldError("is required (or model.robot: a robot of example-robot-data by "
+                             "name)", field="urdf")
+        return self
 
 
 Coordinates = list[float] | dict[str, float]
@@ -460,9 +471,18 @@ class Case(Strict):
         return self.source.parent if self.source else Path.cwd()
 
     @property
-    def urdf_path(self) -> Path:
+    def urdf_path(self) -> Path | None:
+        """``model.urdf`` made absolute; None for a robot by name (``planner.model.robots``)."""
         path = self.model.urdf
+        if path is None:
+            return None
         return path if path.is_absolute() else (self.base_dir / path).resolve()
+
+    @property
+    def package_dirs(self) -> list[Path]:
+        """``model.package_dirs`` made absolute (relative to the case file)."""
+        return [d if d.is_absolute() else (self.base_dir / d).resolve()
+                for d in self.model.package_dirs]
 
     @property
     def label(self) -> str:

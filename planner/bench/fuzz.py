@@ -78,8 +78,11 @@ def seeds(root: Path) -> list[Seed]:
     out = []
     for path in sorted((root / "problems").rglob("*.yaml")):
         data = parse_yaml(path.read_text())
-        urdf = Path(data["model"]["urdf"])
-        data["model"]["urdf"] = str((path.parent / urdf).resolve())
+        if "urdf" in data["model"]:  # not for a robot by name (model.robot)
+            data["model"]["urdf"] = str((path.parent / data["model"]["urdf"]).resolve())
+        if "package_dirs" in data["model"]:
+            data["model"]["package_dirs"] = [str((path.parent / d).resolve())
+                                             for d in data["model"]["package_dirs"]]
         out.append(Seed(path.relative_to(root), data))
     return out
 

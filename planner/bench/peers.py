@@ -79,7 +79,7 @@ def spec_from_case(path: Path) -> dict:
         objective["effort"] = w.effort
     if w.residual_vibration:
         objective["residual_vibration"] = w.residual_vibration
-    return {"name": case.name, "urdf": str(case.urdf_path), "root_link": system.root_link,
+    return {"name": case.name, "urdf": str(system.urdf_path), "root_link": system.root_link,
             "base": {"type": system.base_type, "dofs": system.base_dofs,
                      "stiffness": system.stiffness[:len(system.base_dofs),
                                                    :len(system.base_dofs)].tolist(),

@@ -82,6 +82,18 @@ def validate(args) -> int:
     return EXIT_OK
 
 
+def robots(args) -> int:
+    from planner.model.robots import INSTALL, PACKAGE, available, installed_package
+
+    package = installed_package()
+    print(f"{PACKAGE} {package[1]}: {package[0] / PACKAGE / 'robots'}" if package else
+          f"{PACKAGE} is not installed ({INSTALL}); the names model.robot takes:")
+    for name, urdf, present in available():
+        print(f"  {name:28s} {urdf}" + ("" if present or package is None else
+                                         "  (not in this version)"))
+    return EXIT_OK
+
+
 def analyze(args) -> int:
     from planner.case import load_case
     from planner.jsonio import dumps

@@ -40,7 +40,8 @@ def build_parser() -> argparse.ArgumentParser:
     )
     parser.add_argument("--version", action="version", version=_version_text())
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
-    for add in (_validate, _analyze, _solve, _simulate, _map, _compare, _animate, _bench):
+    for add in (_validate, _analyze, _solve, _simulate, _map, _compare, _animate, _robots,
+                _bench):
         add(sub)
     return parser
 
@@ -49,6 +50,15 @@ def _validate(sub) -> None:
     validate = sub.add_parser("validate", help="check case files (exit 0, or 2 with the error)")
     validate.add_argument("cases", nargs="+", metavar="CASE.yaml")
     validate.set_defaults(run=commands.validate)
+
+
+def _robots(sub) -> None:
+    robots = sub.add_parser(
+        "robots", help="the robots model.robot can name (example-robot-data)",
+        description="List the example-robot-data robots a case can name with model.robot, "
+                    "their URDF inside the package, and whether the installed package has it "
+                    "(the optional extra: pip install 'planner[robots]').")
+    robots.set_defaults(run=commands.robots)
 
 
 def _analyze(sub) -> None:

@@ -53,9 +53,16 @@ def resolved_case(case, system, relative_to: Path) -> dict[str, Any]:
     """The case as validated (defaults filled in), its URDF path relative to ``relative_to``."""
     data = to_jsonable(case.model_dump(mode="python", exclude_none=True))
     data["name"] = case.name
-    urdf = Path(os.path.relpath(case.urdf_path, relative_to.resolve()))
-    data["model"]["urdf"] = urdf.as_posix()
+    if case.model.robot is None:
+        urdf = Path(os.path.relpath(system.urdf_path, relative_to.resolve()))
+        data["model"]["urdf"] = urdf.as_posix()
+    else:  # a robot by name: the package's version (the URDF is the package's, by name)
+        data["model"]["robot_package"] = {"name": "example-robot-data",
+                                          "version": system.robot_version}
     data["model"]["urdf_sha256"] = system.urdf_sha256
+    if case.model.package_dirs:
+        data["model"]["package_dirs"] = [
+            Path(os.path.relpath(d, relative_to.resolve())).as_posix() for d in case.package_dirs]
     if case.source:
         data["source"] = Path(os.path.relpath(case.source.resolve(), relative_to.resolve())) \
             .as_posix()
@@ -166,6 +173,18 @@ def read_solution(path: str | Path) -> dict[str, Any]:
     return data
 
 
+def _check_urdf_unchanged(recorded: dict, system, path: Path) -> None:
+    """Refuse to replay a plan on a URDF other than the one it was made with (sha256)."""
+    expected = recorded.get("urdf_sha256")
+    if expected and expected != system.urdf_sha256:
+        made = (recorded.get("robot_package") or {}).get("version")
+        versions = f"; made with example-robot-data {made}, this is {system.robot_version}" \
+            if system.robot else ""
+        raise InputError(f"the URDF has changed since this plan was made (sha256 differs"
+                         f"{versions})", file=str(path),
+                         field="case.model.robot" if system.robot else "case.model.urdf")
+
+
 def read_plan(path: str | Path, model_overrides: list[str] | None = None) -> Plan:
     """A ``Plan`` rebuilt from a solution.json: the case is re-validated and its system rebuilt
     from the URDF next to the solution (refused when the URDF's sha256 changed);
@@ -174,7 +193,8 @@ def read_plan(path: str | Path, model_overrides: list[str] | None = None) -> Pla
     data = read_solution(path)
     case_data = dict(data["case"])
     case_data.pop("source", None)
-    case_data["model"] = {k: v for k, v in case_data["model"].items() if k != "urdf_sha256"}
+    case_data["model"] = {k: v for k, v in case_data["model"].items()
+                          if k not in ("urdf_sha256", "robot_package")}
     for assignment in model_overrides or []:
         if not assignment.strip().startswith("model."):
             raise InputError(f"'{assignment}': simulate changes model keys only",
@@ -182,10 +202,7 @@ def read_plan(path: str | Path, model_overrides: list[str] | None = None) -> Pla
     case_data = apply_overrides(case_data, model_overrides or [], str(path))
     case = case_from_dict(case_data, source=path)
     system = build_system(case)
-    expected = data["case"]["model"].get("urdf_sha256")
-    if expected and expected != system.urdf_sha256:
-        raise InputError("the URDF has changed since this plan was made (sha256 differs)",
-                         file=str(path), field="case.model.urdf")
+    _check_urdf_unchanged(data["case"]["model"], system, path)
     problem = build_problem(case, system)
     spec = data["transcription"]
     transcription = make_transcription(spec["method"], int(spec["intervals"]),

@@ -68,6 +68,9 @@ class PartitionedSystem:
     secondary: list[str] = field(default_factory=list)  # macro-mini: actuated, analysed as p
     urdf_path: Path | None = None
     urdf_sha256: str | None = None
+    robot: str | None = None  # an example-robot-data robot by name (``model.robot``)
+    robot_version: str | None = None  # that package's version
+    package_dirs: tuple[Path, ...] = ()  # where package:// URIs resolve first (robots.py)
     # the layers' per-system objects (``PerSystem.of``), each under its own class: held by the
     # system, so they go when it goes (a weak-keyed cache whose values hold their key never
     # let go: 2000 fuzzed cases grew a process to 284 MB)

@@ -24,6 +24,7 @@ from planner.case import BASE_DOFS, COMPONENTS, Case, ModelSpec, is_file, load_c
 from planner.dynamics.joints import UNBOUNDED_REVOLUTE, joint_kind, one_angle_joint
 from planner.errors import InputError, ModelError
 from planner.model.physical import check_bodies
+from planner.model.robots import RobotSource, resolve_robot
 from planner.model.system import PartitionedSystem
 
 _VIRTUAL_JOINT = {
@@ -152,9 +153,10 @@ def build_system(case: Case | ModelSpec | str | Path) -> PartitionedSystem:
     if isinstance(case, ModelSpec):
         case = Case(model=case, name=None)
     spec, label = case.model, case.label
-    urdf_path = case.urdf_path
-    urdf = load_urdf(urdf_path, file=label)
-    check_bodies(urdf, urdf_path, file=label)
+    urdf_path, robot = urdf_source(case)
+    field = "model.robot" if robot else "model.urdf"
+    urdf = load_urdf(urdf_path, file=label, field=field)
+    check_bodies(urdf, urdf_path, file=label, field=field)
     movable = [urdf.names[j] for j in range(1, urdf.njoints)]
     passive_specs = _passive_joints(spec, movable, urdf_path.name, label)
 
@@ -178,7 +180,17 @@ def build_system(case: Case | ModelSpec | str | Path) -> PartitionedSystem:
         root_link=next(f.name for f in urdf.frames
                        if f.type == pin.FrameType.BODY and f.parentJoint == 0),
         secondary=list(spec.secondary_joints), urdf_path=urdf_path,
-        urdf_sha256=hashlib.sha256(urdf_path.read_bytes()).hexdigest())
+        urdf_sha256=hashlib.sha256(urdf_path.read_bytes()).hexdigest(),
+        robot=robot.name if robot else None, robot_version=robot.version if robot else None,
+        package_dirs=tuple(case.package_dirs) + ((robot.package_dir,) if robot else ()))
+
+
+def urdf_source(case: Case) -> tuple[Path, RobotSource | None]:
+    """The case's URDF file, and where it came from for a robot by name (``model.robot``)."""
+    if case.model.robot is not None:
+        robot = resolve_robot(case.model.robot, file=case.label)
+        return robot.urdf, robot
+    return case.urdf_path, None
 
 
 def _passive_joints(spec: ModelSpec, movable: list[str], urdf_name: str, label: str) -> dict:
