@@ -218,6 +218,7 @@ class ModelSpec(Strict):
     urdf: Path | None = None
     robot: str | None = None  # an example-robot-data robot by name (the extra ``robots``)
     package_dirs: list[Path] = Field(default_factory=list)  # for package:// URIs
+    locked_joints: dict[str, float] = Field(default_factory=dict)  # or a list: at zero
     base: BaseSpec = Field(default_factory=BaseSpec)
     passive_joints: list[PassiveJoint] = Field(default_factory=list)
     secondary_joints: list[str] = Field(default_factory=list)
@@ -237,6 +238,17 @@ class ModelSpec(Strict):
     @classmethod
     def _frame_alone(cls, value: Any) -> Any:
         return {"frame": value} if isinstance(value, str) else value
+
+    @field_validator("locked_joints", mode="before")
+    @classmethod
+    def _locked_at_zero(cls, value: Any) -> Any:
+        if isinstance(value, list):
+            if not all(isinstance(v, str) for v in value):
+                raise ValueError("must be a list of joint names or a {joint: value} map")
+            if len(set(value)) != len(value):
+                raise ValueError("lists a joint twice")
+            return dict.fromkeys(value, 0.0)
+        return value
 
     @model_validator(mode="after")
     def _one_robot(self) -> ModelSpec:

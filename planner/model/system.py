@@ -71,6 +71,7 @@ class PartitionedSystem:
     robot: str | None = None  # an example-robot-data robot by name (``model.robot``)
     robot_version: str | None = None  # that package's version
     package_dirs: tuple[Path, ...] = ()  # where package:// URIs resolve first (robots.py)
+    locked: dict[str, float] = field(default_factory=dict)  # joints removed at these values
     # the layers' per-system objects (``PerSystem.of``), each under its own class: held by the
     # system, so they go when it goes (a weak-keyed cache whose values hold their key never
     # let go: 2000 fuzzed cases grew a process to 284 MB)

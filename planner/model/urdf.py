@@ -23,6 +23,7 @@ import pinocchio as pin
 from planner.case import BASE_DOFS, COMPONENTS, Case, ModelSpec, is_file, load_case
 from planner.dynamics.joints import UNBOUNDED_REVOLUTE, joint_kind, one_angle_joint
 from planner.errors import InputError, ModelError
+from planner.model.locking import lock_joints, locked_values, read_mimics
 from planner.model.physical import check_bodies
 from planner.model.robots import RobotSource, resolve_robot
 from planner.model.system import PartitionedSystem
@@ -62,14 +63,11 @@ def load_urdf(path: Path, *, file: str, field: str = "model.urdf") -> pin.Model:
     if root.tag != "robot":
         raise InputError(f"URDF root element is <{root.tag}>, expected <robot>",
                          file=file, field=field)
-    for joint in root.iter("joint"):
+    for joint in root.findall("joint"):
         if joint.get("type") in ("floating", "planar"):
             raise ModelError(
                 f"URDF joint '{joint.get('name')}' has type {joint.get('type')}, which is not "
                 "supported; declare a moving base with model.base instead", file=file, field=field)
-        if joint.find("mimic") is not None:
-            raise ModelError(f"URDF joint '{joint.get('name')}' is a mimic joint, which is not "
-                             "supported", file=file, field=field)
     try:
         with _quiet_stderr():
             return pin.buildModelFromUrdf(str(path))
@@ -154,11 +152,9 @@ def build_system(case: Case | ModelSpec | str | Path) -> PartitionedSystem:
         case = Case(model=case, name=None)
     spec, label = case.model, case.label
     urdf_path, robot = urdf_source(case)
-    field = "model.robot" if robot else "model.urdf"
-    urdf = load_urdf(urdf_path, file=label, field=field)
-    check_bodies(urdf, urdf_path, file=label, field=field)
+    full, urdf, locked = _locked_urdf(case, urdf_path, "model.robot" if robot else "model.urdf")
     movable = [urdf.names[j] for j in range(1, urdf.njoints)]
-    passive_specs = _passive_joints(spec, movable, urdf_path.name, label)
+    passive_specs = _passive_joints(spec, movable, urdf_path.name, label, locked)
 
     base_dofs = spec.base.ordered_dofs
     clash = [n for n in movable if n in {f"base_{d}" for d in BASE_DOFS}]
@@ -166,7 +162,7 @@ def build_system(case: Case | ModelSpec | str | Path) -> PartitionedSystem:
         raise InputError(f"URDF joint '{clash[0]}' clashes with the planner's virtual base "
                          "coordinate of the same name; rename it", file=label, field="model.urdf")
     model, base_joint = assemble_model(urdf, base_dofs, spec.gravity)
-    frame_name, components = _operational_frame(urdf, spec, urdf_path.name, label)
+    frame_name, components = _operational_frame(urdf, full, spec, urdf_path.name, label)
     frame_id = model.getFrameId(frame_name)
     attach_payload(model, frame_id, spec)
     partition = _partition(model, base_joint, spec, passive_specs)
@@ -182,7 +178,27 @@ def build_system(case: Case | ModelSpec | str | Path) -> PartitionedSystem:
         secondary=list(spec.secondary_joints), urdf_path=urdf_path,
         urdf_sha256=hashlib.sha256(urdf_path.read_bytes()).hexdigest(),
         robot=robot.name if robot else None, robot_version=robot.version if robot else None,
-        package_dirs=tuple(case.package_dirs) + ((robot.package_dir,) if robot else ()))
+        package_dirs=tuple(case.package_dirs) + ((robot.package_dir,) if robot else ()),
+        locked=locked)
+
+
+def _locked_urdf(case: Case, path: Path, field: str) -> tuple[pin.Model, pin.Model,
+                                                               dict[str, float]]:
+    """The URDF's model as loaded, the same with the locked joints (and the mimic joints of
+    locked masters) removed, and the locked values."""
+    full = load_urdf(path, file=case.label, field=field)
+    check_bodies(full, path, file=case.label, field=field)
+    try:
+        mimics = read_mimics(path)
+    except ModelError as error:
+        raise error.at(file=case.label, field=field) from None
+    locked = locked_values(full, case.model.locked_joints, mimics, urdf_name=path.name,
+                           file=case.label)
+    reduced = lock_joints(full, locked)
+    if reduced.njoints == 1:
+        raise InputError("every movable joint is locked: nothing moves", file=case.label,
+                         field="model.locked_joints")
+    return full, reduced, locked
 
 
 def urdf_source(case: Case) -> tuple[Path, RobotSource | None]:
@@ -193,9 +209,17 @@ def urdf_source(case: Case) -> tuple[Path, RobotSource | None]:
     return case.urdf_path, None
 
 
-def _passive_joints(spec: ModelSpec, movable: list[str], urdf_name: str, label: str) -> dict:
+def _passive_joints(spec: ModelSpec, movable: list[str], urdf_name: str, label: str,
+                    locked: dict[str, float]) -> dict:
     """The case's passive joints by name, checked against the URDF (and the secondary ones)."""
     passive_specs = {pj.name: pj for pj in spec.passive_joints}
+    named = [(f"model.passive_joints.{i}.name", pj.name)
+             for i, pj in enumerate(spec.passive_joints)]
+    for field, name in [*named, *((f"model.secondary_joints.{i}", name)
+                                  for i, name in enumerate(spec.secondary_joints))]:
+        if name in locked:
+            raise InputError(f"joint '{name}' is locked (model.locked_joints): not a "
+                             "coordinate", file=label, field=field)
     for i, pj in enumerate(spec.passive_joints):
         if pj.name not in movable:
             raise InputError(f"no movable joint '{pj.name}' in {urdf_name} "
@@ -214,14 +238,18 @@ def _passive_joints(spec: ModelSpec, movable: list[str], urdf_name: str, label: 
     return passive_specs
 
 
-def _operational_frame(urdf: pin.Model, spec: ModelSpec, urdf_name: str,
+def _operational_frame(urdf: pin.Model, full: pin.Model, spec: ModelSpec, urdf_name: str,
                        label: str) -> tuple[str, list[str]]:
-    """The operational frame's name (default: the last frame of the only leaf) and components."""
+    """The operational frame's name (default: the last frame of the only leaf joint left once
+    the locked joints are removed) and its components."""
     if spec.end_effector is None:
         leaves = [j for j in range(1, urdf.njoints) if j not in set(urdf.parents)]
         if len(leaves) != 1:
-            raise InputError("the URDF has several branches; name the operational frame",
-                             file=label, field="model.end_effector")
+            unlocked = " once the locked joints are removed" if urdf.njoints < full.njoints \
+                else ""
+            raise InputError(f"the URDF has several branches{unlocked} (leaf joints "
+                             f"{', '.join(urdf.names[j] for j in leaves)}); name the "
+                             "operational frame", file=label, field="model.end_effector")
         last_frames = [f for f in urdf.frames if f.parentJoint == leaves[0]]
         return last_frames[-1].name, list(COMPONENTS)
     frame_name = spec.end_effector.frame

@@ -311,6 +311,24 @@ def _check_plannable(case: Case, system: PartitionedSystem) -> None:
         raise InputError("rest: acceleration needs the hermite-simpson transcription (the "
                          "trapezoidal interpolant does not use the knot accelerations)",
                          file=file, field="task.rest")
+    _refuse_locked_names(case, system)
+
+
+def _refuse_locked_names(case: Case, system: PartitionedSystem) -> None:
+    """A locked joint is not a coordinate: naming one where coordinates are named is an
+    error that says so (rather than an unknown name)."""
+    task, limits = case.task, case.limits
+    passive = task.passive_start if not isinstance(task.passive_start, str) else None
+    maps = {"task.start": task.start, "task.goal": task.goal,
+            "limits.torque": limits.torque, "limits.velocity": limits.velocity,
+            "task.passive_start.p": passive and passive.p,
+            "task.passive_start.pd": passive and passive.pd,
+            "task.passive_goal.p": task.passive_goal and task.passive_goal.p}
+    for where, value in maps.items():
+        for name in value if isinstance(value, dict) else ():
+            if name in system.locked:
+                raise InputError(f"joint '{name}' is locked (model.locked_joints): not a "
+                                 "coordinate", file=case.label, field=f"{where}.{name}")
 
 
 def _limits(case: Case, system: PartitionedSystem) -> dict[str, np.ndarray]:

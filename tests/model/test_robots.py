@@ -40,13 +40,13 @@ def test_a_robot_by_name_is_the_package_urdf(tmp_path, name):
     expected = _package_file(robots.CATALOGUE[name])
     assert source.urdf.resolve() == expected.resolve()
     assert source.version == importlib.metadata.version("example-robot-data")
-    if name == "panda":  # a mimic finger joint: tests/model/test_locking.py
-        return
-    system = build_system(_case(tmp_path, {"robot": name}))
+    fingers = ["panda_finger_joint1"] if name == "panda" else []  # its mimic finger follows
+    system = build_system(_case(tmp_path, {"robot": name, "locked_joints": fingers}))
     assert system.robot == name and system.robot_version == source.version
     assert system.urdf_sha256 == hashlib.sha256(expected.read_bytes()).hexdigest()
     reference = pin.buildModelFromUrdf(str(expected))  # movable joints as Pinocchio has them
-    assert system.active == [reference.names[j] for j in range(1, reference.njoints)]
+    assert system.active == [reference.names[j] for j in range(1, reference.njoints)
+                             if "finger" not in reference.names[j] or name != "panda"]
 
 
 def test_every_listed_robot_of_the_installed_package_is_there():
