@@ -104,6 +104,37 @@ def rigid_body_fault(mass: float, inertia: Any) -> str | None:
     return None
 
 
+class Mount(Strict):
+    """The URDF root link's pose in the base body's frame (URDF ``origin``: m, and rad with
+    R = Rz(yaw) Ry(pitch) Rx(roll))."""
+
+    xyz: list[float] = Field(default_factory=lambda: [0.0, 0.0, 0.0], min_length=3, max_length=3)
+    rpy: list[float] = Field(default_factory=lambda: [0.0, 0.0, 0.0], min_length=3, max_length=3)
+
+
+class BaseBody(Strict):
+    """A rigid body the base coordinates move (a spacecraft, a platform), the URDF root link
+    fixed to it at ``mount``: mass (kg), COM (m, body frame), inertia about the COM in the body
+    frame (scalar, diagonal or 3 x 3, kg m^2)."""
+
+    mass: float
+    com: list[float] = Field(default_factory=lambda: [0.0, 0.0, 0.0], min_length=3, max_length=3)
+    inertia: Any = 0.0
+    mount: Mount = Field(default_factory=Mount)
+
+    @field_validator("inertia")
+    @classmethod
+    def _inertia(cls, value: Any) -> Any:
+        return as_matrix(value, 3, definite=False)
+
+    @model_validator(mode="after")
+    def _rigid(self) -> BaseBody:
+        fault = rigid_body_fault(self.mass, self.inertia)
+        if fault:
+            raise FieldError(fault, field="mass" if "mass (" in fault else "inertia")
+        return self
+
+
 class BaseSpec(Strict):
     """The base and how it is attached to the world (virtual joints above the URDF root)."""
 
@@ -111,6 +142,7 @@ class BaseSpec(Strict):
     dofs: list[str] | None = None
     stiffness: Any = None  # in the order `dofs` lists them; stored in coordinate order
     damping: Any = None
+    body: BaseBody | None = None  # without it, the URDF root link is the base body
 
     @field_validator("dofs", mode="before")
     @classmethod

@@ -74,7 +74,7 @@ def _plan_figures(plan, out: Path) -> list[Path]:
         axes[0].set_ylabel("force on base [N]")
         axes[1].set_ylabel("moment on base [N m]")
         axes[1].set_xlabel("t [s]")
-        axes[0].set_title(f"reaction on the base ({system.root_link} frame), replayed")
+        axes[0].set_title(f"reaction on the base ({system.base_body_frame} frame), replayed")
         for a in axes:
             a.legend(fontsize=7, ncol=3)
         paths.append(finish(fig, out / "reaction.png"))

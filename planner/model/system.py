@@ -64,7 +64,7 @@ class PartitionedSystem:
     base_type: str  # free | flexible | fixed
     base_dofs: list[str]  # in coordinate order
     base_joint_id: int  # the joint carrying the URDF root body (0: welded to the world)
-    root_link: str
+    root_link: str  # the URDF's root link
     secondary: list[str] = field(default_factory=list)  # macro-mini: actuated, analysed as p
     urdf_path: Path | None = None
     urdf_sha256: str | None = None
@@ -72,6 +72,13 @@ class PartitionedSystem:
     robot_version: str | None = None  # that package's version
     package_dirs: tuple[Path, ...] = ()  # where package:// URIs resolve first (robots.py)
     locked: dict[str, float] = field(default_factory=dict)  # joints removed at these values
+    base_frame: str | None = None  # the base body's frame (model.base.body); None: root_link
+
+    @property
+    def base_body_frame(self) -> str:
+        """The frame of the base body, in which the reaction on the base is given: the base
+        body's (``model.base.body``), else the URDF root link's."""
+        return self.base_frame or self.root_link
     # the layers' per-system objects (``PerSystem.of``), each under its own class: held by the
     # system, so they go when it goes (a weak-keyed cache whose values hold their key never
     # let go: 2000 fuzzed cases grew a process to 284 MB)

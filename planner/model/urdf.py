@@ -15,12 +15,13 @@ import io
 import os
 import xml.etree.ElementTree as ET
 from contextlib import contextmanager, redirect_stderr
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
 
-from planner.case import BASE_DOFS, COMPONENTS, Case, ModelSpec, is_file, load_case
+from planner.case import BASE_DOFS, COMPONENTS, BaseBody, Case, ModelSpec, is_file, load_case
 from planner.dynamics.joints import UNBOUNDED_REVOLUTE, joint_kind, one_angle_joint
 from planner.errors import InputError, ModelError
 from planner.model.locking import lock_joints, locked_values, read_mimics
@@ -95,10 +96,31 @@ def _add_joint(model: pin.Model, parent: int, joint_model, placement: pin.SE3, n
                           np.array([velocity]), np.array([lower]), np.array([upper]))
 
 
-def assemble_model(urdf: pin.Model, base_dofs: list[str], gravity) -> tuple[pin.Model, int]:
-    """The full model: virtual base joints (in x, y, z, yaw, pitch, roll order) above the URDF.
+BASE_BODY_FRAME = "base_body"  # the frame of model.base.body (the reaction's frame then)
 
-    Returns the model and the id of the joint that carries the URDF root body.
+
+@dataclass(frozen=True)
+class BaseBodyMount:
+    """A base body (its inertia in its own frame) and the URDF root link's pose in it."""
+
+    inertia: pin.Inertia
+    mount: pin.SE3
+
+    @classmethod
+    def of(cls, body: BaseBody) -> BaseBodyMount:
+        mount = pin.SE3(pin.rpy.rpyToMatrix(*np.asarray(body.mount.rpy, dtype=float)),
+                        np.asarray(body.mount.xyz, dtype=float))
+        return cls(pin.Inertia(body.mass, np.asarray(body.com, dtype=float), body.inertia),
+                   mount)
+
+
+def assemble_model(urdf: pin.Model, base_dofs: list[str], gravity,
+                   body: BaseBodyMount | None = None) -> tuple[pin.Model, int]:
+    """The full model: virtual base joints (in x, y, z, yaw, pitch, roll order) above the URDF,
+    moving the URDF root link, or a base body (frame ``base_body``) with the root link fixed to
+    it at its mount.
+
+    Returns the model and the id of the joint that carries the base (root) body.
     """
     model = pin.Model()
     model.name = urdf.name
@@ -111,24 +133,32 @@ def assemble_model(urdf: pin.Model, base_dofs: list[str], gravity) -> tuple[pin.
         model.appendBodyToJoint(parent, pin.Inertia.Zero(), pin.SE3.Identity())
         model.addJointFrame(parent, -1)
     base_joint = parent
-    model.appendBodyToJoint(base_joint, urdf.inertias[0], pin.SE3.Identity())
+    mount = pin.SE3.Identity() if body is None else body.mount
+    frame_map = {0: 0}
+    if body is not None:
+        model.appendBodyToJoint(base_joint, body.inertia, pin.SE3.Identity())
+        frame_map[0] = model.addFrame(pin.Frame(BASE_BODY_FRAME, base_joint, len(model.frames) - 1,
+                                                pin.SE3.Identity(), pin.FrameType.BODY), False)
+    model.appendBodyToJoint(base_joint, mount.act(urdf.inertias[0]), pin.SE3.Identity())
 
     joint_map = {0: base_joint}
     for j in range(1, urdf.njoints):
         jm = one_angle_joint(urdf.joints[j])
         joint_kind(jm, urdf.names[j])  # refuse unsupported types with a clear error
         lower, upper, velocity, effort = _joint_limits(urdf, j)
-        new = _add_joint(model, joint_map[urdf.parents[j]], jm, urdf.jointPlacements[j],
+        placement = mount * urdf.jointPlacements[j] if urdf.parents[j] == 0 \
+            else urdf.jointPlacements[j]
+        new = _add_joint(model, joint_map[urdf.parents[j]], jm, placement,
                          urdf.names[j], lower, upper, velocity, effort)
         model.appendBodyToJoint(new, urdf.inertias[j], pin.SE3.Identity())
         joint_map[j] = new
 
-    frame_map = {0: 0}
     for f, frame in enumerate(urdf.frames):
         if f == 0:
             continue
+        placement = mount * frame.placement if frame.parentJoint == 0 else frame.placement
         copy = pin.Frame(frame.name, joint_map[frame.parentJoint], frame_map[frame.parentFrame],
-                         frame.placement, frame.type)
+                         placement, frame.type)
         frame_map[f] = model.addFrame(copy, False)
     return model, base_joint
 
@@ -161,7 +191,12 @@ def build_system(case: Case | ModelSpec | str | Path) -> PartitionedSystem:
     if clash and base_dofs:
         raise InputError(f"URDF joint '{clash[0]}' clashes with the planner's virtual base "
                          "coordinate of the same name; rename it", file=label, field="model.urdf")
-    model, base_joint = assemble_model(urdf, base_dofs, spec.gravity)
+    body = spec.base.body
+    if body is not None and BASE_BODY_FRAME in {f.name for f in urdf.frames}:
+        raise InputError(f"the URDF has a link or frame named '{BASE_BODY_FRAME}', the name of "
+                         "the base body's frame; rename it", file=label, field="model.base.body")
+    model, base_joint = assemble_model(urdf, base_dofs, spec.gravity,
+                                       None if body is None else BaseBodyMount.of(body))
     frame_name, components = _operational_frame(urdf, full, spec, urdf_path.name, label)
     frame_id = model.getFrameId(frame_name)
     attach_payload(model, frame_id, spec)
@@ -175,6 +210,7 @@ def build_system(case: Case | ModelSpec | str | Path) -> PartitionedSystem:
         base_dofs=base_dofs, base_joint_id=base_joint,
         root_link=next(f.name for f in urdf.frames
                        if f.type == pin.FrameType.BODY and f.parentJoint == 0),
+        base_frame=BASE_BODY_FRAME if body is not None else None,
         secondary=list(spec.secondary_joints), urdf_path=urdf_path,
         urdf_sha256=hashlib.sha256(urdf_path.read_bytes()).hexdigest(),
         robot=robot.name if robot else None, robot_version=robot.version if robot else None,
