@@ -53,3 +53,8 @@ class ModelError(InputError):
 class StructureError(InputError):
     """A change to a built problem that needs a new NLP (a term that was zero at build, joint
     goal <-> operational goal, fixed <-> free time, the model, the grid): build again."""
+
+
+class PlannerWarning(UserWarning):
+    """Something the user should know that does not stop the work (a URDF joint without
+    limits): the command line shows it as one ``planner: warning:`` line."""

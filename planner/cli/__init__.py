@@ -8,12 +8,13 @@ interrupted, with one line and no traceback (``planner.interrupts``).
 from __future__ import annotations
 
 import sys
+import warnings
 from collections.abc import Sequence
 
 from planner import interrupts
 from planner.cli.commands import parse_coordinates, parse_gain
 from planner.cli.parser import build_parser, join_vector_options
-from planner.errors import EXIT_BAD_INPUT, PlannerError
+from planner.errors import EXIT_BAD_INPUT, PlannerError, PlannerWarning
 
 __all__ = ["build_parser", "join_vector_options", "main", "parse_coordinates", "parse_gain"]
 
@@ -24,11 +25,25 @@ def main(argv: Sequence[str] | None = None) -> int:
     if not getattr(args, "run", None):
         parser.print_help()
         return EXIT_BAD_INPUT
-    try:  # in a worker thread: SIGINT and SIGTERM end it at once, exit 130 or 143
-        return interrupts.run(lambda: args.run(args), f"running {args.command}")
-    except PlannerError as error:
-        print(f"planner: error: {error}", file=sys.stderr)
-        return error.exit_code
+    with warnings.catch_warnings():
+        warnings.showwarning = _show_warning
+        try:  # in a worker thread: SIGINT and SIGTERM end it at once, exit 130 or 143
+            return interrupts.run(lambda: args.run(args), f"running {args.command}")
+        except PlannerError as error:
+            print(f"planner: error: {error}", file=sys.stderr)
+            return error.exit_code
+
+
+_python_show_warning = warnings.showwarning
+
+
+def _show_warning(message, category, filename, lineno, file=None, line=None) -> None:
+    """planner's own warnings as one line (``planner: warning: ...``), others as Python shows
+    them."""
+    if issubclass(category, PlannerWarning):
+        print(f"planner: warning: {message}", file=sys.stderr)
+    else:
+        _python_show_warning(message, category, filename, lineno, file, line)
 
 
 if __name__ == "__main__":  # pragma: no cover

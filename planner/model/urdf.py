@@ -11,71 +11,25 @@ operational frame. Every later layer just respects that split
 from __future__ import annotations
 
 import hashlib
-import io
-import os
-import xml.etree.ElementTree as ET
-from contextlib import contextmanager, redirect_stderr
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
 
-from planner.case import BASE_DOFS, COMPONENTS, BaseBody, Case, ModelSpec, is_file, load_case
+from planner.case import BASE_DOFS, COMPONENTS, BaseBody, Case, ModelSpec, load_case
 from planner.dynamics.joints import UNBOUNDED_REVOLUTE, joint_kind, one_angle_joint
 from planner.errors import InputError, ModelError
 from planner.model.locking import lock_joints, locked_values, read_mimics
 from planner.model.physical import check_bodies
 from planner.model.robots import RobotSource, resolve_robot
 from planner.model.system import PartitionedSystem
+from planner.model.urdf_file import load_urdf
 
 _VIRTUAL_JOINT = {
     "x": pin.JointModelPX, "y": pin.JointModelPY, "z": pin.JointModelPZ,
     "yaw": pin.JointModelRZ, "pitch": pin.JointModelRY, "roll": pin.JointModelRX,
 }
-
-
-@contextmanager
-def _quiet_stderr():
-    """Silence the C++ URDF parser's own messages; our error says what went wrong."""
-    try:
-        fd = os.dup(2)
-    except OSError:
-        yield
-        return
-    try:
-        with open(os.devnull, "w") as null:
-            os.dup2(null.fileno(), 2)
-            with redirect_stderr(io.StringIO()):
-                yield
-    finally:
-        os.dup2(fd, 2)
-        os.close(fd)
-
-
-def load_urdf(path: Path, *, file: str, field: str = "model.urdf") -> pin.Model:
-    """Parse a URDF with Pinocchio (fixed root), with a clear error when it cannot."""
-    if not is_file(path, file=file, field=field):
-        raise InputError(f"URDF not found: {path}", file=file, field=field)
-    try:
-        root = ET.parse(path).getroot()
-    except ET.ParseError as error:
-        raise InputError(f"URDF is not valid XML ({error})", file=file, field=field) from None
-    if root.tag != "robot":
-        raise InputError(f"URDF root element is <{root.tag}>, expected <robot>",
-                         file=file, field=field)
-    for joint in root.findall("joint"):
-        if joint.get("type") in ("floating", "planar"):
-            raise ModelError(
-                f"URDF joint '{joint.get('name')}' has type {joint.get('type')}, which is not "
-                "supported; declare a moving base with model.base instead", file=file, field=field)
-    try:
-        with _quiet_stderr():
-            return pin.buildModelFromUrdf(str(path))
-    except (RuntimeError, ValueError) as error:
-        detail = str(error).strip().splitlines()[0] if str(error).strip() else type(error).__name__
-        raise InputError(f"Pinocchio cannot load the URDF: {detail}",
-                         file=file, field=field) from None
 
 
 def _joint_limits(urdf: pin.Model, j: int) -> tuple[float, float, float, float]:
