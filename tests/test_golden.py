@@ -25,6 +25,8 @@ def test_every_plannable_case_has_a_golden_record():
     recorded = {json.loads(path.read_text())["case"] for path in GOLDEN}
     cases = set()
     for path in (ROOT / "problems").rglob("*.yaml"):
+        if path.parent.name == "real":  # not recorded: tens of seconds each (tests/golden)
+            continue
         case = planner.load_case(path)
         if case.task is not None and case.task.goal is not None \
                 and not case.model.secondary_joints:

@@ -127,6 +127,11 @@ def _analyzed_state(args, case) -> tuple[str, str]:
     return "the zero configuration", "model.urdf"
 
 
+def _energy(value: float | None) -> str:
+    """The residual vibration energy, or n/a (a free base under gravity has no equilibrium)."""
+    return "n/a" if value is None else f"{value:.3e} J"
+
+
 def _summary(plan, out: Path) -> str:
     m, refinement = plan.metrics, plan.refinement
     failed = f", failing {', '.join(plan.failed_checks)}" if plan.failed_checks else ""
@@ -145,7 +150,7 @@ def _summary(plan, out: Path) -> str:
         "  objective: " + ", ".join(f"{k} = {v:.6g}" for k, v in plan.objective.items()),
         f"  replay: deviation {m.get('replay_deviation', float('nan')):.2e} "
         f"(tolerance {plan.problem.settings.replay_tolerance:g}), residual vibration "
-        f"energy {m.get('residual_vibration_energy', 0):.3e} J, peak reaction force "
+        f"energy {_energy(m.get('residual_vibration_energy'))}, peak reaction force "
         f"{m.get('max_reaction_force', 0):.4g} N, peak torque {m.get('peak_torque', 0):.4g}",
     ]
     if m.get("base_attitude_change") is not None:

@@ -133,11 +133,23 @@ def lock_joints(urdf: pin.Model, values: dict[str, float]) -> pin.Model:
 
 def _repair_parent_frames(reduced: pin.Model, urdf: pin.Model) -> None:
     """Pinocchio's reduced model leaves the frame of a locked joint its own parent frame:
-    give it the parent frame it had in the full model (by name), so the frame tree stays one."""
+    give it the parent frame it had in the full model (by name, a body first where a link and
+    a joint share the name), so the frame tree stays one."""
     for f in range(1, len(reduced.frames)):
         frame = reduced.frames[f]
         if frame.parentFrame < f:
             continue
-        parent = urdf.frames[urdf.frames[urdf.getFrameId(frame.name)].parentFrame].name
-        frame.parentFrame = reduced.getFrameId(parent)
+        own = frame_index(urdf, frame.name, prefer=pin.FrameType.JOINT)
+        parent = urdf.frames[urdf.frames[own].parentFrame]
+        frame.parentFrame = frame_index(reduced, parent.name, prefer=parent.type, before=f)
         reduced.frames[f] = frame
+
+
+def frame_index(model: pin.Model, name: str, prefer=pin.FrameType.BODY,
+                before: int | None = None) -> int:
+    """The index of the frame ``name``: of type ``prefer`` where several frames share the name
+    (a URDF link and a joint may), else the first; only among the first ``before`` frames."""
+    matches = [i for i, frame in enumerate(model.frames[:before]) if frame.name == name]
+    if not matches:
+        raise ModelError(f"no frame '{name}' in the model")
+    return next((i for i in matches if model.frames[i].type == prefer), matches[0])

@@ -20,7 +20,7 @@ import pinocchio as pin
 from planner.case import BASE_DOFS, COMPONENTS, BaseBody, Case, ModelSpec, load_case
 from planner.dynamics.joints import UNBOUNDED_REVOLUTE, joint_kind, one_angle_joint
 from planner.errors import InputError, ModelError
-from planner.model.locking import lock_joints, locked_values, read_mimics
+from planner.model.locking import frame_index, lock_joints, locked_values, read_mimics
 from planner.model.physical import check_bodies
 from planner.model.robots import RobotSource, resolve_robot
 from planner.model.system import PartitionedSystem
@@ -152,7 +152,7 @@ def build_system(case: Case | ModelSpec | str | Path) -> PartitionedSystem:
     model, base_joint = assemble_model(urdf, base_dofs, spec.gravity,
                                        None if body is None else BaseBodyMount.of(body))
     frame_name, components = _operational_frame(urdf, full, spec, urdf_path.name, label)
-    frame_id = model.getFrameId(frame_name)
+    frame_id = frame_index(model, frame_name)  # the link where a link and a joint share it
     attach_payload(model, frame_id, spec)
     partition = _partition(model, base_joint, spec, passive_specs)
     if not partition["active"]:

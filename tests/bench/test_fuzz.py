@@ -17,11 +17,11 @@ from planner.cli import main
 
 LIBRARY = fuzz.seeds(ROOT)
 VOCABULARY = fuzz.vocabulary(ROOT, LIBRARY)
-EXAMPLES_PER_CASE = 18  # x 17 cases: 306 examples
+EXAMPLES_PER_CASE = 15  # x 21 cases: 315 examples
 
 
 def test_every_case_is_a_seed():
-    assert len(LIBRARY) == len(list((ROOT / "problems").rglob("*.yaml"))) == 17
+    assert len(LIBRARY) == len(list((ROOT / "problems").rglob("*.yaml"))) == 21
     assert EXAMPLES_PER_CASE * len(LIBRARY) >= 300
 
 

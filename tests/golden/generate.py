@@ -23,6 +23,8 @@ def plannable_cases() -> list[Path]:
 
     out = []
     for path in sorted((ROOT / "problems").rglob("*.yaml")):
+        if path.parent.name == "real":  # the real robots: a compile and a 13-DOF solve each,
+            continue                    # too slow for every test run (planner bench solve has them)
         case = planner.load_case(path)
         if case.task is not None and case.task.goal is not None \
                 and not case.model.secondary_joints:
