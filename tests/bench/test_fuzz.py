@@ -58,10 +58,11 @@ def test_the_property_can_fail(tmp_path):
 
 
 def test_the_mutations_cover_the_kinds_of_bad_input():
-    """Over 300 seeded mutations: NaN, inf, huge and tiny numbers, empty lists, unicode, deep
-    nesting, unknown keys, a truncated text, each several times."""
+    """Over 400 seeded mutations (deep nesting is the rarest: 3 in 400 of the 21 seeds, 2 in
+    300): NaN, inf, huge and tiny numbers, empty lists, unicode, deep nesting, unknown keys, a
+    truncated text, each several times."""
     texts = [fuzz.mutate(LIBRARY[i % len(LIBRARY)], random.Random(i), VOCABULARY)
-             for i in range(300)]
+             for i in range(400)]
     patterns = {"nan": r"\.nan", "inf": r"\.inf", "huge": r"e\+30\d|\d{100}", "tiny": r"e-3\d\d",
                 "empty list": r": \[\]", "unicode": r"[^\x00-\x7f]|\\[uUx]",
                 "deep nesting": r"\[{100}", "alias": r"\*loop", "truncated": r"[^\n]\Z"}

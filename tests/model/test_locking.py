@@ -177,3 +177,17 @@ def test_several_leaves_left_need_an_end_effector(tmp_path):
     branched.write_text(text)
     with pytest.raises(InputError, match=message):
         build_system(_case(tmp_path, {"urdf": str(branched), "locked_joints": {"j2": 0.0}}))
+
+
+def test_a_link_and_a_joint_sharing_a_name(tmp_path):
+    """The Z1's fixed joint and link are both 'gripperStator': locking its gripper keeps one
+    frame tree, and the end effector named so is the link."""
+    system = build_system(_case(tmp_path, {"robot": "z1", "locked_joints": ["jointGripper"],
+                                           "gravity": GRAVITY,
+                                           "end_effector": "gripperStator"}))
+    frame = system.model.frames[system.frame_id]
+    assert frame.name == "gripperStator" and frame.type == pin.FrameType.BODY
+    parents = [f.parentFrame for f in system.model.frames]
+    assert all(p < i for i, p in enumerate(parents) if i)
+    full = _full_model(resolve_robot("z1").urdf, system.base_dofs)
+    assert _compare_with_held_joints(system, full, system.locked, 3) < 1e-12
