@@ -99,6 +99,9 @@ def test_a_mounted_arm_is_the_same_robot_written_as_one_urdf(tmp_path, robot, ba
     by_hand = system_from_model({"urdf": str(one_urdf(urdf, tmp_path)), "base": BASES[base],
                                  "gravity": GRAVITY, "end_effector": mounted.frame})
     assert mounted.base_body_frame == by_hand.root_link == BASE_BODY_FRAME
+    links = {link.get("name") for link in ET.parse(urdf).getroot().findall("link")}
+    assert links | {BASE_BODY_FRAME} <= {f.name for f in mounted.model.frames
+                                          if f.type == pin.FrameType.BODY}  # the 3D view's
     if base != "fixed":  # the universe's body (a fixed base's) is not counted
         alone = pin.buildModelFromUrdf(str(urdf))
         assert pin.computeTotalMass(mounted.model) == pytest.approx(

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import hashlib
 import importlib.metadata
+import re
 
 import pinocchio as pin
 import pytest
@@ -131,3 +132,12 @@ def test_planner_robots_lists_the_names(capsys):
     out = capsys.readouterr().out
     for name in ARMS:
         assert f"  {name} " in out
+
+
+def test_a_robot_this_version_lacks_says_so(monkeypatch):
+    monkeypatch.setitem(robots.CATALOGUE, "ghost", "ghost_description/urdf/ghost.urdf")
+    version = importlib.metadata.version("example-robot-data")
+    with pytest.raises(InputError, match=re.escape(
+            f"model.robot: robot 'ghost' is not in the installed example-robot-data {version} "
+            "(no ghost_description/urdf/ghost.urdf)")):
+        robots.resolve_robot("ghost")
