@@ -37,7 +37,8 @@ class Strict(BaseModel):
                               arbitrary_types_allowed=True, allow_inf_nan=False)
 
 
-def as_matrix(value: Any, size: int, *, definite: bool) -> np.ndarray:
+def as_matrix(value: Any, size: int, *, definite: bool,
+              entries: str = "one per base dof") -> np.ndarray:
     """Stiffness/damping forms: scalar, diagonal list, or full symmetric matrix (size x size).
 
     ``definite``: positive definite (stiffness) rather than semi-definite (damping).
@@ -52,7 +53,7 @@ def as_matrix(value: Any, size: int, *, definite: bool) -> np.ndarray:
         matrix = float(array) * np.eye(size)
     elif array.ndim == 1:
         if len(array) != size:
-            raise ValueError(f"a diagonal list needs {size} entries (one per base dof), "
+            raise ValueError(f"a diagonal list needs {size} entries ({entries}), "
                              f"got {len(array)}")
         matrix = np.diag(array)
     elif array.ndim == 2:
@@ -125,7 +126,7 @@ class BaseBody(Strict):
     @field_validator("inertia")
     @classmethod
     def _inertia(cls, value: Any) -> Any:
-        return as_matrix(value, 3, definite=False)
+        return as_matrix(value, 3, definite=False, entries="x, y, z")
 
     @model_validator(mode="after")
     def _rigid(self) -> BaseBody:
@@ -233,7 +234,7 @@ class Payload(Strict):
     @field_validator("inertia")
     @classmethod
     def _inertia(cls, value: Any) -> Any:
-        return None if value is None else as_matrix(value, 3, definite=False)
+        return None if value is None else as_matrix(value, 3, definite=False, entries="x, y, z")
 
     @model_validator(mode="after")
     def _rigid(self) -> Payload:
