@@ -37,7 +37,8 @@ class Strict(BaseModel):
                               arbitrary_types_allowed=True, allow_inf_nan=False)
 
 
-def as_matrix(value: Any, size: int, *, definite: bool) -> np.ndarray:
+def as_matrix(value: Any, size: int, *, definite: bool,
+              entries: str = "one per base dof") -> np.ndarray:
     """Stiffness/damping forms: scalar, diagonal list, or full symmetric matrix (size x size).
 
     ``definite``: positive definite (stiffness) rather than semi-definite (damping).
@@ -52,7 +53,7 @@ def as_matrix(value: Any, size: int, *, definite: bool) -> np.ndarray:
         matrix = float(array) * np.eye(size)
     elif array.ndim == 1:
         if len(array) != size:
-            raise ValueError(f"a diagonal list needs {size} entries (one per base dof), "
+            raise ValueError(f"a diagonal list needs {size} entries ({entries}), "
                              f"got {len(array)}")
         matrix = np.diag(array)
     elif array.ndim == 2:
@@ -104,6 +105,37 @@ def rigid_body_fault(mass: float, inertia: Any) -> str | None:
     return None
 
 
+class Mount(Strict):
+    """The URDF root link's pose in the base body's frame (URDF ``origin``: m, and rad with
+    R = Rz(yaw) Ry(pitch) Rx(roll))."""
+
+    xyz: list[float] = Field(default_factory=lambda: [0.0, 0.0, 0.0], min_length=3, max_length=3)
+    rpy: list[float] = Field(default_factory=lambda: [0.0, 0.0, 0.0], min_length=3, max_length=3)
+
+
+class BaseBody(Strict):
+    """A rigid body the base coordinates move (a spacecraft, a platform), the URDF root link
+    fixed to it at ``mount``: mass (kg), COM (m, body frame), inertia about the COM in the body
+    frame (scalar, diagonal or 3 x 3, kg m^2)."""
+
+    mass: float
+    com: list[float] = Field(default_factory=lambda: [0.0, 0.0, 0.0], min_length=3, max_length=3)
+    inertia: Any = 0.0
+    mount: Mount = Field(default_factory=Mount)
+
+    @field_validator("inertia")
+    @classmethod
+    def _inertia(cls, value: Any) -> Any:
+        return as_matrix(value, 3, definite=False, entries="x, y, z")
+
+    @model_validator(mode="after")
+    def _rigid(self) -> BaseBody:
+        fault = rigid_body_fault(self.mass, self.inertia)
+        if fault:
+            raise FieldError(fault, field="mass" if "mass (" in fault else "inertia")
+        return self
+
+
 class BaseSpec(Strict):
     """The base and how it is attached to the world (virtual joints above the URDF root)."""
 
@@ -111,6 +143,7 @@ class BaseSpec(Strict):
     dofs: list[str] | None = None
     stiffness: Any = None  # in the order `dofs` lists them; stored in coordinate order
     damping: Any = None
+    body: BaseBody | None = None  # without it, the URDF root link is the base body
 
     @field_validator("dofs", mode="before")
     @classmethod
@@ -201,7 +234,7 @@ class Payload(Strict):
     @field_validator("inertia")
     @classmethod
     def _inertia(cls, value: Any) -> Any:
-        return None if value is None else as_matrix(value, 3, definite=False)
+        return None if value is None else as_matrix(value, 3, definite=False, entries="x, y, z")
 
     @model_validator(mode="after")
     def _rigid(self) -> Payload:
@@ -215,7 +248,10 @@ class Payload(Strict):
 class ModelSpec(Strict):
     """The ``model:`` section: which robot, which coordinates are passive, the operational point."""
 
-    urdf: Path
+    urdf: Path | None = None
+    robot: str | None = None  # an example-robot-data robot by name (the extra ``robots``)
+    package_dirs: list[Path] = Field(default_factory=list)  # for package:// URIs
+    locked_joints: dict[str, float] = Field(default_factory=dict)  # or a list: at zero
     base: BaseSpec = Field(default_factory=BaseSpec)
     passive_joints: list[PassiveJoint] = Field(default_factory=list)
     secondary_joints: list[str] = Field(default_factory=list)
@@ -235,6 +271,26 @@ class ModelSpec(Strict):
     @classmethod
     def _frame_alone(cls, value: Any) -> Any:
         return {"frame": value} if isinstance(value, str) else value
+
+    @field_validator("locked_joints", mode="before")
+    @classmethod
+    def _locked_at_zero(cls, value: Any) -> Any:
+        if isinstance(value, list):
+            if not all(isinstance(v, str) for v in value):
+                raise ValueError("must be a list of joint names or a {joint: value} map")
+            if len(set(value)) != len(value):
+                raise ValueError("lists a joint twice")
+            return dict.fromkeys(value, 0.0)
+        return value
+
+    @model_validator(mode="after")
+    def _one_robot(self) -> ModelSpec:
+        if self.urdf is not None and self.robot is not None:
+            raise FieldError("give model.urdf or model.robot, not both", field="robot")
+        if self.urdf is None and self.robot is None:
+            raise FieldError("is required (or model.robot: a robot of example-robot-data by "
+                             "name)", field="urdf")
+        return self
 
 
 Coordinates = list[float] | dict[str, float]
@@ -460,9 +516,18 @@ class Case(Strict):
         return self.source.parent if self.source else Path.cwd()
 
     @property
-    def urdf_path(self) -> Path:
+    def urdf_path(self) -> Path | None:
+        """``model.urdf`` made absolute; None for a robot by name (``planner.model.robots``)."""
         path = self.model.urdf
+        if path is None:
+            return None
         return path if path.is_absolute() else (self.base_dir / path).resolve()
+
+    @property
+    def package_dirs(self) -> list[Path]:
+        """``model.package_dirs`` made absolute (relative to the case file)."""
+        return [d if d.is_absolute() else (self.base_dir / d).resolve()
+                for d in self.model.package_dirs]
 
     @property
     def label(self) -> str:

@@ -11,71 +11,25 @@ operational frame. Every later layer just respects that split
 from __future__ import annotations
 
 import hashlib
-import io
-import os
-import xml.etree.ElementTree as ET
-from contextlib import contextmanager, redirect_stderr
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
 
-from planner.case import BASE_DOFS, COMPONENTS, Case, ModelSpec, is_file, load_case
+from planner.case import BASE_DOFS, COMPONENTS, BaseBody, Case, ModelSpec, load_case
 from planner.dynamics.joints import UNBOUNDED_REVOLUTE, joint_kind, one_angle_joint
 from planner.errors import InputError, ModelError
+from planner.model.locking import frame_index, lock_joints, locked_values, read_mimics
 from planner.model.physical import check_bodies
+from planner.model.robots import RobotSource, resolve_robot
 from planner.model.system import PartitionedSystem
+from planner.model.urdf_file import load_urdf
 
 _VIRTUAL_JOINT = {
     "x": pin.JointModelPX, "y": pin.JointModelPY, "z": pin.JointModelPZ,
     "yaw": pin.JointModelRZ, "pitch": pin.JointModelRY, "roll": pin.JointModelRX,
 }
-
-
-@contextmanager
-def _quiet_stderr():
-    """Silence the C++ URDF parser's own messages; our error says what went wrong."""
-    try:
-        fd = os.dup(2)
-    except OSError:
-        yield
-        return
-    try:
-        with open(os.devnull, "w") as null:
-            os.dup2(null.fileno(), 2)
-            with redirect_stderr(io.StringIO()):
-                yield
-    finally:
-        os.dup2(fd, 2)
-        os.close(fd)
-
-
-def load_urdf(path: Path, *, file: str, field: str = "model.urdf") -> pin.Model:
-    """Parse a URDF with Pinocchio (fixed root), with a clear error when it cannot."""
-    if not is_file(path, file=file, field=field):
-        raise InputError(f"URDF not found: {path}", file=file, field=field)
-    try:
-        root = ET.parse(path).getroot()
-    except ET.ParseError as error:
-        raise InputError(f"URDF is not valid XML ({error})", file=file, field=field) from None
-    if root.tag != "robot":
-        raise InputError(f"URDF root element is <{root.tag}>, expected <robot>",
-                         file=file, field=field)
-    for joint in root.iter("joint"):
-        if joint.get("type") in ("floating", "planar"):
-            raise ModelError(
-                f"URDF joint '{joint.get('name')}' has type {joint.get('type')}, which is not "
-                "supported; declare a moving base with model.base instead", file=file, field=field)
-        if joint.find("mimic") is not None:
-            raise ModelError(f"URDF joint '{joint.get('name')}' is a mimic joint, which is not "
-                             "supported", file=file, field=field)
-    try:
-        with _quiet_stderr():
-            return pin.buildModelFromUrdf(str(path))
-    except (RuntimeError, ValueError) as error:
-        detail = str(error).strip().splitlines()[0] if str(error).strip() else type(error).__name__
-        raise InputError(f"Pinocchio cannot load the URDF: {detail}",
-                         file=file, field=field) from None
 
 
 def _joint_limits(urdf: pin.Model, j: int) -> tuple[float, float, float, float]:
@@ -96,10 +50,31 @@ def _add_joint(model: pin.Model, parent: int, joint_model, placement: pin.SE3, n
                           np.array([velocity]), np.array([lower]), np.array([upper]))
 
 
-def assemble_model(urdf: pin.Model, base_dofs: list[str], gravity) -> tuple[pin.Model, int]:
-    """The full model: virtual base joints (in x, y, z, yaw, pitch, roll order) above the URDF.
+BASE_BODY_FRAME = "base_body"  # the frame of model.base.body (the reaction's frame then)
 
-    Returns the model and the id of the joint that carries the URDF root body.
+
+@dataclass(frozen=True)
+class BaseBodyMount:
+    """A base body (its inertia in its own frame) and the URDF root link's pose in it."""
+
+    inertia: pin.Inertia
+    mount: pin.SE3
+
+    @classmethod
+    def of(cls, body: BaseBody) -> BaseBodyMount:
+        mount = pin.SE3(pin.rpy.rpyToMatrix(*np.asarray(body.mount.rpy, dtype=float)),
+                        np.asarray(body.mount.xyz, dtype=float))
+        return cls(pin.Inertia(body.mass, np.asarray(body.com, dtype=float), body.inertia),
+                   mount)
+
+
+def assemble_model(urdf: pin.Model, base_dofs: list[str], gravity,
+                   body: BaseBodyMount | None = None) -> tuple[pin.Model, int]:
+    """The full model: virtual base joints (in x, y, z, yaw, pitch, roll order) above the URDF,
+    moving the URDF root link, or a base body (frame ``base_body``) with the root link fixed to
+    it at its mount.
+
+    Returns the model and the id of the joint that carries the base (root) body.
     """
     model = pin.Model()
     model.name = urdf.name
@@ -112,24 +87,32 @@ def assemble_model(urdf: pin.Model, base_dofs: list[str], gravity) -> tuple[pin.
         model.appendBodyToJoint(parent, pin.Inertia.Zero(), pin.SE3.Identity())
         model.addJointFrame(parent, -1)
     base_joint = parent
-    model.appendBodyToJoint(base_joint, urdf.inertias[0], pin.SE3.Identity())
+    mount = pin.SE3.Identity() if body is None else body.mount
+    frame_map = {0: 0}
+    if body is not None:
+        model.appendBodyToJoint(base_joint, body.inertia, pin.SE3.Identity())
+        frame_map[0] = model.addFrame(pin.Frame(BASE_BODY_FRAME, base_joint, len(model.frames) - 1,
+                                                pin.SE3.Identity(), pin.FrameType.BODY), False)
+    model.appendBodyToJoint(base_joint, mount.act(urdf.inertias[0]), pin.SE3.Identity())
 
     joint_map = {0: base_joint}
     for j in range(1, urdf.njoints):
         jm = one_angle_joint(urdf.joints[j])
         joint_kind(jm, urdf.names[j])  # refuse unsupported types with a clear error
         lower, upper, velocity, effort = _joint_limits(urdf, j)
-        new = _add_joint(model, joint_map[urdf.parents[j]], jm, urdf.jointPlacements[j],
+        placement = mount * urdf.jointPlacements[j] if urdf.parents[j] == 0 \
+            else urdf.jointPlacements[j]
+        new = _add_joint(model, joint_map[urdf.parents[j]], jm, placement,
                          urdf.names[j], lower, upper, velocity, effort)
         model.appendBodyToJoint(new, urdf.inertias[j], pin.SE3.Identity())
         joint_map[j] = new
 
-    frame_map = {0: 0}
     for f, frame in enumerate(urdf.frames):
         if f == 0:
             continue
+        placement = mount * frame.placement if frame.parentJoint == 0 else frame.placement
         copy = pin.Frame(frame.name, joint_map[frame.parentJoint], frame_map[frame.parentFrame],
-                         frame.placement, frame.type)
+                         placement, frame.type)
         frame_map[f] = model.addFrame(copy, False)
     return model, base_joint
 
@@ -152,20 +135,24 @@ def build_system(case: Case | ModelSpec | str | Path) -> PartitionedSystem:
     if isinstance(case, ModelSpec):
         case = Case(model=case, name=None)
     spec, label = case.model, case.label
-    urdf_path = case.urdf_path
-    urdf = load_urdf(urdf_path, file=label)
-    check_bodies(urdf, urdf_path, file=label)
+    urdf_path, robot = urdf_source(case)
+    full, urdf, locked = _locked_urdf(case, urdf_path, "model.robot" if robot else "model.urdf")
     movable = [urdf.names[j] for j in range(1, urdf.njoints)]
-    passive_specs = _passive_joints(spec, movable, urdf_path.name, label)
+    passive_specs = _passive_joints(spec, movable, urdf_path.name, label, locked)
 
     base_dofs = spec.base.ordered_dofs
     clash = [n for n in movable if n in {f"base_{d}" for d in BASE_DOFS}]
     if clash and base_dofs:
         raise InputError(f"URDF joint '{clash[0]}' clashes with the planner's virtual base "
                          "coordinate of the same name; rename it", file=label, field="model.urdf")
-    model, base_joint = assemble_model(urdf, base_dofs, spec.gravity)
-    frame_name, components = _operational_frame(urdf, spec, urdf_path.name, label)
-    frame_id = model.getFrameId(frame_name)
+    body = spec.base.body
+    if body is not None and BASE_BODY_FRAME in {f.name for f in urdf.frames}:
+        raise InputError(f"the URDF has a link or frame named '{BASE_BODY_FRAME}', the name of "
+                         "the base body's frame; rename it", file=label, field="model.base.body")
+    model, base_joint = assemble_model(urdf, base_dofs, spec.gravity,
+                                       None if body is None else BaseBodyMount.of(body))
+    frame_name, components = _operational_frame(urdf, full, spec, urdf_path.name, label)
+    frame_id = frame_index(model, frame_name)  # the link where a link and a joint share it
     attach_payload(model, frame_id, spec)
     partition = _partition(model, base_joint, spec, passive_specs)
     if not partition["active"]:
@@ -177,13 +164,52 @@ def build_system(case: Case | ModelSpec | str | Path) -> PartitionedSystem:
         base_dofs=base_dofs, base_joint_id=base_joint,
         root_link=next(f.name for f in urdf.frames
                        if f.type == pin.FrameType.BODY and f.parentJoint == 0),
+        base_frame=BASE_BODY_FRAME if body is not None else None,
         secondary=list(spec.secondary_joints), urdf_path=urdf_path,
-        urdf_sha256=hashlib.sha256(urdf_path.read_bytes()).hexdigest())
+        urdf_sha256=hashlib.sha256(urdf_path.read_bytes()).hexdigest(),
+        robot=robot.name if robot else None, robot_version=robot.version if robot else None,
+        package_dirs=tuple(case.package_dirs) + ((robot.package_dir,) if robot else ()),
+        locked=locked)
 
 
-def _passive_joints(spec: ModelSpec, movable: list[str], urdf_name: str, label: str) -> dict:
+def _locked_urdf(case: Case, path: Path, field: str) -> tuple[pin.Model, pin.Model,
+                                                               dict[str, float]]:
+    """The URDF's model as loaded, the same with the locked joints (and the mimic joints of
+    locked masters) removed, and the locked values."""
+    full = load_urdf(path, file=case.label, field=field)
+    check_bodies(full, path, file=case.label, field=field)
+    try:
+        mimics = read_mimics(path)
+    except ModelError as error:
+        raise error.at(file=case.label, field=field) from None
+    locked = locked_values(full, case.model.locked_joints, mimics, urdf_name=path.name,
+                           file=case.label)
+    reduced = lock_joints(full, locked)
+    if reduced.njoints == 1:
+        raise InputError("every movable joint is locked: nothing moves", file=case.label,
+                         field="model.locked_joints")
+    return full, reduced, locked
+
+
+def urdf_source(case: Case) -> tuple[Path, RobotSource | None]:
+    """The case's URDF file, and where it came from for a robot by name (``model.robot``)."""
+    if case.model.robot is not None:
+        robot = resolve_robot(case.model.robot, file=case.label)
+        return robot.urdf, robot
+    return case.urdf_path, None
+
+
+def _passive_joints(spec: ModelSpec, movable: list[str], urdf_name: str, label: str,
+                    locked: dict[str, float]) -> dict:
     """The case's passive joints by name, checked against the URDF (and the secondary ones)."""
     passive_specs = {pj.name: pj for pj in spec.passive_joints}
+    named = [(f"model.passive_joints.{i}.name", pj.name)
+             for i, pj in enumerate(spec.passive_joints)]
+    for field, name in [*named, *((f"model.secondary_joints.{i}", name)
+                                  for i, name in enumerate(spec.secondary_joints))]:
+        if name in locked:
+            raise InputError(f"joint '{name}' is locked (model.locked_joints): not a "
+                             "coordinate", file=label, field=field)
     for i, pj in enumerate(spec.passive_joints):
         if pj.name not in movable:
             raise InputError(f"no movable joint '{pj.name}' in {urdf_name} "
@@ -202,14 +228,18 @@ def _passive_joints(spec: ModelSpec, movable: list[str], urdf_name: str, label: 
     return passive_specs
 
 
-def _operational_frame(urdf: pin.Model, spec: ModelSpec, urdf_name: str,
+def _operational_frame(urdf: pin.Model, full: pin.Model, spec: ModelSpec, urdf_name: str,
                        label: str) -> tuple[str, list[str]]:
-    """The operational frame's name (default: the last frame of the only leaf) and components."""
+    """The operational frame's name (default: the last frame of the only leaf joint left once
+    the locked joints are removed) and its components."""
     if spec.end_effector is None:
         leaves = [j for j in range(1, urdf.njoints) if j not in set(urdf.parents)]
         if len(leaves) != 1:
-            raise InputError("the URDF has several branches; name the operational frame",
-                             file=label, field="model.end_effector")
+            unlocked = " once the locked joints are removed" if urdf.njoints < full.njoints \
+                else ""
+            raise InputError(f"the URDF has several branches{unlocked} (leaf joints "
+                             f"{', '.join(urdf.names[j] for j in leaves)}); name the "
+                             "operational frame", file=label, field="model.end_effector")
         last_frames = [f for f in urdf.frames if f.parentJoint == leaves[0]]
         return last_frames[-1].name, list(COMPONENTS)
     frame_name = spec.end_effector.frame
