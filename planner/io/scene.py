@@ -16,7 +16,6 @@ from its inertia).
 
 from __future__ import annotations
 
-import os
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -24,6 +23,7 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
+from planner.model.robots import search_dirs
 from planner.model.urdf import load_urdf
 
 MISSING_SIDE = 0.05  # m: the box drawn for a mesh that cannot be resolved
@@ -90,14 +90,10 @@ class Scene:
                     and np.allclose(self.poses[:, :, 2, 2], 1.0, atol=1e-9))
 
 
-def package_dirs(case, urdf_path: Path) -> list[Path]:
-    """Where ``package://`` URIs are looked up: the case's ``model.package_dirs`` (if the
-    schema has them), ROS_PACKAGE_PATH, then the URDF's ancestor folders."""
-    given = getattr(case.model, "package_dirs", None) or []
-    home = case.source.parent if getattr(case, "source", None) else Path.cwd()
-    dirs = [Path(d) if Path(d).is_absolute() else home / d for d in given]
-    dirs += [Path(d) for d in os.environ.get("ROS_PACKAGE_PATH", "").split(os.pathsep) if d]
-    return dirs + list(Path(urdf_path).resolve().parents)
+def package_dirs(system) -> list[Path]:
+    """Where ``package://`` URIs are looked up: as for the model (``robots.search_dirs`` of the
+    case's ``model.package_dirs`` and its robot's package), then the URDF's ancestor folders."""
+    return [*search_dirs(system.package_dirs), *Path(system.urdf_path).resolve().parents]
 
 
 def resolve_mesh(uri: str, urdf_path: Path, dirs: list[Path]) -> Path | None:
@@ -397,18 +393,13 @@ def _stick_items(parts: _Parts, urdf: pin.Model, drawn: set, tip_name: str) -> N
                                     COLORS["stick"]))
 
 
-def _base_body(case):
-    """The case's ``model.base.body`` (None when the case or the schema has none)."""
-    return getattr(getattr(case.model, "base", None), "body", None)
-
-
 def _inertia_matrix(value) -> np.ndarray:
     value = np.asarray(value, dtype=float)
     return value * np.eye(3) if value.ndim == 0 else np.diag(value) if value.ndim == 1 else value
 
 
 def _base_items(parts: _Parts, system, case, urdf: pin.Model, drawn: set) -> None:
-    body = _base_body(case)
+    body = case.model.base.body
     if body is not None:
         inertia = pin.Inertia(float(body.mass), np.asarray(body.com, dtype=float).reshape(3),
                               _inertia_matrix(body.inertia))
@@ -428,7 +419,7 @@ def scene_parts(system, case) -> _Parts:
     """The items of a system (frames by name), their meshes and the warnings."""
     urdf = load_urdf(Path(system.urdf_path), file=case.label)
     geometry, boxes, warnings = load_visuals(Path(system.urdf_path), urdf,
-                                             package_dirs(case, system.urdf_path))
+                                             package_dirs(system))
     parts = _Parts(_Frames(system.model), warnings=warnings)
     _visual_items(parts, urdf, geometry, boxes)
     drawn = {obj.parentJoint for obj in geometry.geometryObjects}

@@ -7,7 +7,6 @@ The Panda test needs the ``example-robot-data`` package (the test extra installs
 
 from __future__ import annotations
 
-import importlib.metadata
 import io
 import json
 import os
@@ -15,7 +14,6 @@ import re
 import shutil
 import xml.etree.ElementTree as ET
 from pathlib import Path
-from types import SimpleNamespace
 
 import numpy as np
 import pinocchio as pin
@@ -191,25 +189,25 @@ def _box_inertia(mass: float, sides) -> np.ndarray:
 
 
 def test_the_base_body_is_a_box_of_its_inertia_on_the_base_joint(rng):
-    case = case_from_dict(arm_case(), source=ARM_DIR / "case.yaml")
+    body = {"mass": 200.0, "com": [0.1, -0.05, 0.2], "inertia": [20.0, 30.0, 40.0],
+            "mount": {"xyz": [0.0, 0.0, 0.5], "rpy": [0.0, 0.3, 0.0]}}
+    case = case_from_dict(arm_case(base={"type": "free", "dofs": "spatial", "body": body}),
+                          source=ARM_DIR / "case.yaml")
     system = build_system(case)
-    body = SimpleNamespace(mass=200.0, com=[0.1, -0.05, 0.2], inertia=[20.0, 30.0, 40.0],
-                           mount={"xyz": [0, 0, 0.5], "rpy": [0, 0, 0]})
-    with_body = SimpleNamespace(model=SimpleNamespace(base=SimpleNamespace(body=body)),
-                                label="body.yaml", source=None)
     x = system.full_configuration(rng.uniform(-1, 1, 6), rng.uniform(-2, 2, 3))
-    scene = scene_at(system, with_body, [0.0], [x], "body")
+    scene = scene_at(system, case, [0.0], [x], "body")
     (base,) = [it for it in scene.items if it.kind == "base"]
     sides = np.ptp(scene.meshes[base.mesh].vertices, axis=0)
     rotation = base.local[:3, :3]
     # the uniform box of these sides and mass, turned by the placement, has the body's inertia
     np.testing.assert_allclose(rotation @ _box_inertia(200.0, sides) @ rotation.T,
                                np.diag([20.0, 30.0, 40.0]), rtol=1e-12, atol=1e-12)
-    np.testing.assert_allclose(base.local[:3, 3], body.com)
+    np.testing.assert_allclose(base.local[:3, 3], body["com"])
     data = system.model.createData()
     pin.forwardKinematics(system.model, data, x)
-    np.testing.assert_allclose(scene.poses[0, base.frame],
-                               data.oMi[system.base_joint_id].homogeneous, atol=1e-12)
+    pin.updateFramePlacements(system.model, data)
+    body_frame = data.oMf[system.model.getFrameId(system.base_body_frame)]
+    np.testing.assert_allclose(scene.poses[0, base.frame], body_frame.homogeneous, atol=1e-12)
 
 
 def test_without_visuals_the_root_link_is_a_box_of_its_inertia():
@@ -342,33 +340,23 @@ def test_the_page_plays_the_mesh_arm_offline(tmp_path, capsys):
     assert stats["missing"] == 0 and stats["items"] == ARM_VISUALS + 2  # + link3's stick, joint
 
 
-def _panda_urdf(tmp_path: Path) -> Path:
-    """example-robot-data's Panda with the fingers welded (mimic joints are refused until
-    model.locked_joints lands); meshes still by package:// URI."""
-    try:
-        dist = importlib.metadata.distribution("example-robot-data")
-    except importlib.metadata.PackageNotFoundError:
+def _panda_urdf() -> Path:
+    """example-robot-data's Panda URDF (its meshes by package:// URI)."""
+    from planner.model.robots import installed_package, resolve_robot
+
+    if installed_package() is None:
         if os.environ.get("CI") == "true":
-            pytest.fail("example-robot-data is not installed (the test extra installs it)")
+            pytest.fail("example-robot-data is not installed (the robots extra installs it)")
         pytest.skip("example-robot-data is not installed")
-    source = next(dist.locate_file(f) for f in dist.files if f.name == "panda.urdf")
-    root = ET.parse(source).getroot()
-    for joint in root.findall("joint"):
-        if joint.get("name", "").startswith("panda_finger_joint"):
-            joint.set("type", "fixed")
-            for tag in ("mimic", "axis", "limit", "dynamics"):
-                for element in joint.findall(tag):
-                    joint.remove(element)
-    out = tmp_path / "panda.urdf"
-    ET.ElementTree(root).write(out)
-    return out, Path(source).parents[3]  # .../share: holds example-robot-data/robots/...
+    return resolve_robot("panda").urdf
 
 
-def test_the_page_plays_the_panda_with_its_meshes(tmp_path, monkeypatch, capsys):
-    urdf, share = _panda_urdf(tmp_path)
-    monkeypatch.setenv("ROS_PACKAGE_PATH", str(share))
-    case = {"name": "panda", "model": {"urdf": str(urdf), "base": {"type": "free",
-                                                                   "dofs": "spatial"},
+def test_the_page_plays_the_panda_with_its_meshes(tmp_path, capsys):
+    """model.robot: panda, its fingers locked (the second a mimic of the first)."""
+    urdf = _panda_urdf()
+    case = {"name": "panda", "model": {"robot": "panda", "base": {"type": "free",
+                                                                  "dofs": "spatial"},
+                                       "locked_joints": {"panda_finger_joint1": 0.02},
                                        "end_effector": "panda_hand_tcp"},
             "task": {"duration": 2.0, "start": [0.0, -0.3, 0.0, -2.0, 0.0, 1.8, 0.8],
                      "goal": [1.2, 0.3, 0.0, -1.2, 0.0, 2.2, 0.0]}}
@@ -379,6 +367,7 @@ def test_the_page_plays_the_panda_with_its_meshes(tmp_path, monkeypatch, capsys)
     stats = _check_page(tmp_path / "view.html", count_visuals(urdf))
     # every triangle of the DAE meshes as Pinocchio loads them, nothing else
     model = pin.buildModelFromUrdf(str(urdf))
+    share = urdf.parents[4]  # .../share: holds example-robot-data/robots/panda_description
     geometry = pin.buildGeomFromUrdf(model, str(urdf), pin.GeometryType.VISUAL,
                                      package_dirs=[str(share)])
     assert stats["items"] == count_visuals(urdf) == 11
