@@ -23,6 +23,7 @@ from __future__ import annotations
 import hashlib
 import os
 import shutil
+import signal
 import subprocess
 import sys
 import time
@@ -143,9 +144,12 @@ def compile_in_background(functions: list[ca.Function], flags: tuple[str, ...] =
         tmp.write_text(function.serialize())
         os.replace(tmp, marker)  # the marker holds the function to compile
         markers.append(str(marker))
+    # its own process group (a Ctrl-C of the solve does not reach it) but the same session:
+    # with the kernel's autogroups a new session would share the cores equally with the solve
+    # whatever its nice value (measured: P3's first solve 2.0 -> 5.6 s)
     subprocess.Popen([sys.executable, "-m", "planner.codegen", *flags, "--", *markers],
-                     start_new_session=True, stdin=subprocess.DEVNULL,
-                     stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, close_fds=True)
+                     process_group=0, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
+                     stderr=subprocess.DEVNULL, close_fds=True)
     return libraries
 
 
@@ -153,6 +157,7 @@ def _compile_pending(flags: tuple[str, ...], markers: list[Path]) -> None:
     """The background process: compile each marker's function, then remove the marker; a
     failure is left in a ``.failed`` file beside it (so that it is not retried every run)."""
     os.nice(19)  # the solve that started it comes first
+    signal.signal(signal.SIGHUP, signal.SIG_IGN)  # outlives the terminal of its solve
     try:
         functions = [ca.Function.deserialize(marker.read_text()) for marker in markers]
         compiled_many(functions, flags)

@@ -316,7 +316,10 @@ def child(args: list[str], **options: Any) -> Iterator[subprocess.Popen]:
     its own children by an interrupt, or when the block ends early."""
     with _lock:
         check()
-        process = subprocess.Popen(args, start_new_session=True, **options)
+        # its own process group (a terminal's Ctrl-C reaches only us), in our session: a
+        # new session is a new scheduler autogroup, which gets an equal share of the cores
+        # whatever its nice value (a background compile slowed P3's first solve 2.0 -> 5.6 s)
+        process = subprocess.Popen(args, process_group=0, **options)
         _children.add(process)
     try:
         yield process
