@@ -9,6 +9,7 @@ partitioned equation of motion (1) over active coordinates q and passive coordin
 
     problem = planner.build("problems/flexible_base/flexible_2r.yaml")   # once
     plan = problem.solve(goal=[1.2, -0.8], duration=2.5)                  # many times
+    table = planner.sweep(case, {"task.duration": [1.5, 2.0, 2.5]}, workers=2)   # families
 
 The public names below are loaded on first use (the command line starts without CasADi).
 """
@@ -36,11 +37,12 @@ _PUBLIC = {
     "build": "planner.ocp.pipeline",
     "simulate": "planner.ocp.pipeline",
     "solve": "planner.ocp.pipeline",
+    "sweep": "planner.sweep",
 }
 
 __all__ = ["Analysis", "Case", "InputError", "ModelSpec", "PartitionedSystem", "Plan",
            "PlannerError", "Problem", "State", "StructureError", "__version__", "build",
-           "build_system", "load_case", "simulate", "solve"]
+           "build_system", "load_case", "simulate", "solve", "sweep"]
 
 
 def __getattr__(name: str):
@@ -58,4 +60,5 @@ if TYPE_CHECKING:  # pragma: no cover
     from planner.model.urdf import build_system
     from planner.ocp.pipeline import Problem, build, simulate, solve
     from planner.ocp.plan import Plan
+    from planner.sweep import sweep
     from planner.theory.analysis import Analysis, State

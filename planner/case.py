@@ -9,6 +9,7 @@ the field, e.g. ``problems/p.yaml: model.base.stiffness: must be symmetric posit
 from __future__ import annotations
 
 from pathlib import Path
+from collections.abc import Callable
 from typing import Any, Literal
 
 import numpy as np
@@ -593,10 +594,25 @@ def is_file(path: Path, *, file: str | None = None, field: str | None = None) ->
                          field=field) from None
 
 
-def load_case(path: str | Path, overrides: list[str] | None = None) -> Case:
+def load_case(path: str | Path, overrides: list[str] | None = None,
+              coordinates: CoordinateNames | None = None) -> Case:
     """Read and validate a YAML case file (names are checked against the URDF later), with
-    ``key.path=value`` overrides (``--set``) applied on top of the file's own values."""
+    ``key.path=value`` overrides (``--set``) applied on top of the file's own values.
+
+    ``coordinates`` (a case -> its active and passive coordinate names, e.g.
+    ``planner.model.urdf.coordinate_names``) lets an override index a coordinate list by name
+    (``task.goal.joint1``); positions (``task.goal.0``) need nothing."""
     path = Path(path)
+    data = read_case_data(path)
+    if not overrides:
+        return case_from_dict(data, source=path)
+    case = case_from_dict(data, source=path)  # the file itself must be a valid case
+    names = None if coordinates is None else _once(lambda: coordinates(case))
+    return case_from_dict(apply_overrides(data, overrides, str(path), names), source=path)
+
+
+def read_case_data(path: Path) -> Any:
+    """A case file's YAML as plain data (not validated yet)."""
     if not is_file(path, file=str(path)):
         raise InputError("case file not found", file=str(path))
     try:
@@ -605,7 +621,7 @@ def load_case(path: str | Path, overrides: list[str] | None = None) -> Case:
         raise InputError(f"not UTF-8 text (byte {error.object[error.start]:#04x} at offset "
                          f"{error.start})", file=str(path)) from None
     try:
-        data = parse_yaml(text)
+        return parse_yaml(text)
     except yaml.YAMLError as error:
         mark = getattr(error, "problem_mark", None)
         where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""
@@ -613,14 +629,35 @@ def load_case(path: str | Path, overrides: list[str] | None = None) -> Case:
         raise InputError(f"not valid YAML{where}: {problem}", file=str(path)) from None
     except RecursionError:  # PyYAML's reader recurses once per level of nesting
         raise InputError("nested too deeply for the YAML reader", file=str(path)) from None
-    if not overrides:
-        return case_from_dict(data, source=path)
-    case_from_dict(data, source=path)  # the file itself must be a valid case
-    return case_from_dict(apply_overrides(data, overrides, str(path)), source=path)
 
 
-def apply_overrides(data: dict, assignments: list[str], file: str) -> dict:
-    """``key.path=value`` assignments (values parsed as YAML) applied to a case's data."""
+CoordinateNames = Callable[["Case"], tuple[list[str], list[str]]]  # -> (active, passive)
+Names = Callable[[], tuple[list[str], list[str]]]  # the (active, passive) names, on demand
+
+# the lists that hold one value per coordinate, by whose coordinates
+ACTIVE_LISTS = ("task.start", "task.goal", "limits.torque", "limits.velocity")
+PASSIVE_LISTS = ("task.passive_start.p", "task.passive_start.pd", "task.passive_goal.p")
+BASE_LISTS = ("model.base.stiffness", "model.base.damping")  # in model.base.dofs' order
+
+
+def _once(compute: Callable[[], Any]) -> Callable[[], Any]:
+    """``compute``, called at most once."""
+    memo: list = []
+
+    def get() -> Any:
+        if not memo:
+            memo.append(compute())
+        return memo[0]
+
+    return get
+
+
+def apply_overrides(data: dict, assignments: list[str], file: str,
+                    names: Names | None = None) -> dict:
+    """``key.path=value`` assignments (values parsed as YAML) applied to a case's data; a path
+    may index a list by position (``task.goal.0``, ``model.base.stiffness.1``) or by coordinate
+    name (``task.goal.joint1``: ``names`` gives the system's names; ``model.base.stiffness.yaw``
+    needs none)."""
     for assignment in assignments or []:
         key, sep, text = assignment.partition("=")
         if not sep or not key.strip():
@@ -629,16 +666,72 @@ def apply_overrides(data: dict, assignments: list[str], file: str) -> dict:
             value = parse_yaml(text)
         except yaml.YAMLError:
             value = text
-        node = data
-        parts = key.strip().split(".")
-        for part in parts[:-1]:
-            child = node.get(part)
-            if child is None or not isinstance(child, dict):
-                child = {} if child is None else child
-                if not isinstance(child, dict):
-                    raise InputError(f"'{part}' is not a section", file=file,
-                                     field=f"--set {key}")
-                node[part] = child
-            node = child
-        node[parts[-1]] = value
+        set_path(data, key.strip(), value, file=file, field=f"--set {key.strip()}",
+                 names=names)
     return data
+
+
+def set_path(data: dict, key: str, value: Any, *, file: str | None, field: str,
+             names: Names | None = None) -> None:
+    """Put ``value`` at the dotted ``key`` of a case's data (sections are created as needed;
+    list entries by position or coordinate name); errors name ``field``."""
+    parts = key.split(".")
+    node: Any = data
+    for depth, part in enumerate(parts):
+        where = ".".join(parts[:depth])
+        last = depth == len(parts) - 1
+        if isinstance(node, list):
+            part = _list_index(data, node, where, part, names, file=file, field=field)
+        elif not isinstance(node, dict):
+            raise InputError(f"'{parts[depth - 1]}' is not a section", file=file, field=field)
+        if last:
+            node[part] = value
+            return
+        child = node[part] if isinstance(node, list) else node.get(part)
+        if child is None:
+            if isinstance(node, list):
+                raise InputError(f"'{where}.{part}' is empty: nothing to index", file=file,
+                                 field=field)
+            child = node[part] = {}
+        if not isinstance(child, (dict, list)):
+            raise InputError(f"'{part}' is not a section" if isinstance(node, dict) else
+                             f"'{where}.{part}' is a value, not a list", file=file, field=field)
+        node = child
+
+
+def _list_index(data: dict, items: list, where: str, part: str, names: Names | None, *,
+                file: str | None, field: str) -> int:
+    """The position in the list at ``where`` that ``part`` names: a number from 0, or a
+    coordinate name of that list."""
+    if part.isdigit():
+        if int(part) >= len(items):
+            raise InputError(f"position {part} is out of range: {where} has {len(items)} "
+                             f"entries (0..{len(items) - 1})", file=file, field=field)
+        return int(part)
+    coordinates = _list_names(data, where, names)
+    if coordinates is None:
+        raise InputError(f"'{part}' is not a position in {where} (0..{len(items) - 1})"
+                         + ("; coordinate names need the system" if where in ACTIVE_LISTS
+                            + PASSIVE_LISTS else ""), file=file, field=field)
+    if part not in coordinates:
+        raise InputError(f"'{part}' is not a coordinate of {where} (known: "
+                         f"{', '.join(coordinates) or 'none'})", file=file, field=field)
+    if len(items) != len(coordinates):
+        raise InputError(f"{where} has {len(items)} entries, not one per coordinate "
+                         f"({', '.join(coordinates)})", file=file, field=field)
+    return coordinates.index(part)
+
+
+def _list_names(data: dict, where: str, names: Names | None) -> list[str] | None:
+    """The coordinate names of the list at ``where``, in its order, or None."""
+    if where in BASE_LISTS:
+        base = (data.get("model") or {}).get("base") or {}
+        dofs = base.get("dofs") if isinstance(base, dict) else None
+        if dofs is None:
+            return list(BASE_DOFS)
+        return DOF_GROUPS.get(dofs, dofs) if isinstance(dofs, str) else \
+            [str(d) for d in dofs] if isinstance(dofs, list) else None
+    if names is None or where not in ACTIVE_LISTS + PASSIVE_LISTS:
+        return None
+    active, passive = names()
+    return list(active if where in ACTIVE_LISTS else passive)

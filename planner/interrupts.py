@@ -19,6 +19,8 @@ and no output file, result folder or cache entry is ever left half-written.
   a scratch folder, a child process (in its own process group) and a rename that an interrupt
   cleans up or refuses.
 - ``activity(label)``: what the work is doing, for the interrupt's line.
+- ``append_line(handle, line)``: a line appended to a log and flushed whole, or not at all.
+- ``on_interrupt(hook)``: what an interrupt also does before its line (end a progress line).
 
 After an interrupt the worker may run on for the few milliseconds until the exit; whatever it
 then tries to create, rename or start raises ``InterruptedWorkError`` (the check and the
@@ -62,6 +64,7 @@ _temporaries: set[Path] = set()
 _children: set[subprocess.Popen] = set()
 _activities: list[str] = []
 _interrupted: list[int] = []  # the signal, once one arrived
+_hooks: list[Callable[[], None]] = []  # run by the handler before its line (on_interrupt)
 
 
 class InterruptedWorkError(Exception):
@@ -116,6 +119,9 @@ def _on_signal(signum: int, frame: Any) -> None:
         _lock.release()
     what = _activities[-1] if _activities else "starting"
     _flush()
+    for hook in list(_hooks):
+        with suppress(Exception):  # the exit goes ahead whatever a hook does
+            hook()
     sys.stderr = open(os.devnull, "w")  # noqa: SIM115  the worker's last words: not a line
     for process in list(_children):
         _terminate(process)
@@ -147,6 +153,17 @@ def activity(label: str) -> Iterator[None]:
         yield
     finally:
         _activities.pop()
+
+
+@contextmanager
+def on_interrupt(hook: Callable[[], None]) -> Iterator[None]:
+    """Within the block, an interrupt runs ``hook()`` before its line (e.g. to end a progress
+    line that the terminal shows: write to fd 2, ``sys.stderr`` is closed by then)."""
+    _hooks.append(hook)
+    try:
+        yield
+    finally:
+        _hooks.remove(hook)
 
 
 def _log(line: str) -> None:
@@ -220,6 +237,15 @@ def atomic_path(path: str | Path) -> Iterator[Path]:
             move_into_place(folder / target.name, target)
     finally:
         _release(folder)
+
+
+def append_line(handle, line: str) -> None:
+    """Append ``line`` and a newline to an open text file and flush it, under the interrupt's
+    lock: an interrupt never leaves half a line (a log of finished work that is read back)."""
+    with _lock:
+        check()
+        handle.write(line + "\n")
+        handle.flush()
 
 
 def write_text(path: str | Path, text: str) -> Path:

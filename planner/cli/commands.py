@@ -152,9 +152,10 @@ def solve(args) -> int:
     from planner.case import load_case
     from planner.io.plots import plot_plan
     from planner.io.results import write_solution
+    from planner.model.urdf import coordinate_names
     from planner.ocp.pipeline import solve as solve_case
 
-    case = load_case(args.case, args.set)
+    case = load_case(args.case, args.set, coordinate_names)
     if args.dt is not None and args.dt <= 0:
         raise InputError("must be positive", field="--dt")
     _nonnegative(args.extra, "--extra")
@@ -251,8 +252,9 @@ def compare(args) -> int:
     from planner.case import load_case
     from planner.compare import compare as compare_case
     from planner.compare import table, write
+    from planner.model.urdf import coordinate_names
 
-    case = load_case(args.case, args.set)
+    case = load_case(args.case, args.set, coordinate_names)
     _nonnegative(args.extra, "--extra")
     comparison = compare_case(case, quiet=args.quiet, extra=args.extra)
     out = Path(args.out) if args.out else Path("results") / case.name
@@ -326,6 +328,31 @@ def coupling_map(args) -> int:
     return EXIT_OK
 
 
+def sweep(args) -> int:
+    from planner.model.urdf import coordinate_names
+    from planner.sweep.engine import Options, run_sweep
+    from planner.sweep.report import summary_line
+    from planner.sweep.spec import load_sweep
+
+    _workers(args)
+    definition = load_sweep(args.sweep, coordinate_names)
+    out = Path(args.out) if args.out else Path("results") / "sweeps" / Path(args.sweep).stem
+    table = run_sweep(definition, Options(out=out, workers=args.workers,
+                                          scheduler=args.scheduler, resume=args.resume,
+                                          quiet=args.quiet, keep_plans=args.keep_plans,
+                                          verbose=args.verbose))
+    print(summary_line(table, out))
+    return EXIT_OK
+
+
+def _workers(args) -> None:
+    if args.workers is not None and args.workers < 1:
+        raise InputError("must be at least 1", field="--workers")
+    if args.workers is not None and args.scheduler:
+        raise InputError("applies to the local cluster only (the scheduler's cluster has its "
+                         "own workers)", field="--workers")
+
+
 def bench(args) -> int:
     if args.what == "dynamics":
         from planner.bench.dynamics import run
@@ -343,9 +370,17 @@ def bench(args) -> int:
         from planner.bench.fuzz import run
         from planner.cli import main
 
-        if args.cases < 1:
+        cases = 10000 if args.cases is None else args.cases
+        if cases < 1:
             raise InputError("must be at least 1", field="--cases")
-        run(main, out_dir=args.out, cases=args.cases, seed=args.seed)
+        run(main, out_dir=args.out, cases=cases, seed=args.seed)
+    elif args.what == "sweep":
+        from planner.bench.sweep import run
+
+        cases = 1000 if args.cases is None else args.cases
+        if cases < 4:
+            raise InputError("must be at least 4", field="--cases")
+        run(out_dir=args.out, cases=cases)
     else:
         raise InputError(f"unknown benchmark '{args.what}'", field="bench")
     return EXIT_OK

@@ -40,7 +40,8 @@ def build_parser() -> argparse.ArgumentParser:
     )
     parser.add_argument("--version", action="version", version=_version_text())
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
-    for add in (_validate, _analyze, _solve, _simulate, _map, _compare, _animate, _bench):
+    for add in (_validate, _analyze, _solve, _simulate, _map, _compare, _animate, _sweep,
+                _bench):
         add(sub)
     return parser
 
@@ -134,6 +135,12 @@ def _map(sub) -> None:
     mapper.add_argument("--grid", type=int, default=50, help="points per joint (50)")
     mapper.add_argument("--out", help="output directory (default results/<name>/)")
     mapper.add_argument("--no-plots", action="store_true", help="skip the PNG figures")
+    mapper.add_argument("--workers", type=int,
+                        help="compute the grid in chunks on a local Dask cluster of N "
+                             "single-threaded processes")
+    mapper.add_argument("--scheduler", metavar="ADDRESS",
+                        help="compute the grid in chunks on the Dask cluster at ADDRESS "
+                             "(tcp://HOST:PORT)")
     mapper.set_defaults(run=commands.coupling_map)
 
 
@@ -168,9 +175,33 @@ def _animate(sub) -> None:
     anim.set_defaults(run=commands.animate)
 
 
+def _sweep(sub) -> None:
+    sweep = sub.add_parser(
+        "sweep", help="solve a family of cases (a grid or random draws) on a Dask cluster",
+        description="Solve every case of SWEEP.yaml (a case file and the key paths it varies, "
+                    "as in --set) on a local Dask cluster of single-threaded processes or on "
+                    "the cluster at --scheduler; one row per case in rows.jsonl as each "
+                    "finishes, then sweep.parquet, sweep.md and figures. Exit 0 when every case "
+                    "has a row (failed cases are rows), 2 for a bad sweep file, 130 on Ctrl-C "
+                    "(--resume continues).")
+    sweep.add_argument("sweep", metavar="SWEEP.yaml")
+    sweep.add_argument("--out", help="output directory (default results/sweeps/<sweep name>/)")
+    sweep.add_argument("--workers", type=int,
+                       help="local cluster: worker processes (default: the cores)")
+    sweep.add_argument("--scheduler", metavar="ADDRESS",
+                       help="run on the Dask cluster at ADDRESS (tcp://HOST:PORT)")
+    sweep.add_argument("--resume", action="store_true",
+                       help="continue a sweep in --out: skip the cases that have a row")
+    sweep.add_argument("--keep-plans", action="store_true",
+                       help="also write each case's plans/<case_id>/solution.json")
+    sweep.add_argument("--quiet", action="store_true", help="no progress line")
+    sweep.add_argument("--verbose", action="store_true", help="show Dask's own logging")
+    sweep.set_defaults(run=commands.sweep)
+
+
 def _bench(sub) -> None:
     bench = sub.add_parser("bench", help="benchmarks; results go to results/")
-    bench.add_argument("what", choices=["dynamics", "solve", "peers", "fuzz"])
+    bench.add_argument("what", choices=["dynamics", "solve", "peers", "fuzz", "sweep"])
     bench.add_argument("--quick", action="store_true",
                        help="solve: a few cases, one repeat, a short grid sweep; peers: one "
                             "repeat")
@@ -178,8 +209,9 @@ def _bench(sub) -> None:
     bench.add_argument("--states", type=int, default=1000, help="batch size (1000)")
     bench.add_argument("--no-compile", action="store_true",
                        help="skip the C-compiled variant (needs a C compiler)")
-    bench.add_argument("--cases", type=int, default=10000,
-                       help="fuzz: how many mutated cases (10000)")
+    bench.add_argument("--cases", type=int, default=None,
+                       help="fuzz: how many mutated cases (10000); sweep: cases of the P2 "
+                            "sweep (1000)")
     bench.add_argument("--seed", type=int, default=1, help="fuzz: the random seed (1)")
     bench.set_defaults(run=commands.bench)
 

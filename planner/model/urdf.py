@@ -248,3 +248,10 @@ def _partition(model: pin.Model, base_joint: int, spec: ModelSpec, passive_specs
     return {"passive": passive, "active": active,
             "passive_index": np.array(p_idx, dtype=int),
             "active_index": np.array(q_idx, dtype=int), "stiffness": K, "damping": D}
+
+
+def coordinate_names(case: Case) -> tuple[list[str], list[str]]:
+    """The case's active and passive coordinate names, in coordinate order (what a
+    ``--set task.goal.joint1=...`` override indexes by name: ``load_case(..., coordinates=)``)."""
+    system = build_system(case)
+    return list(system.active), list(system.passive)

@@ -31,6 +31,13 @@ COMPILED_SPEEDUP = 5.0  # compiled per-point derivatives over interpreted ones, 
 # 4.5x (P1 point_jacobian, 1.6 k instructions) to 15x (P3 point_hessian, 56 k), 101 points
 
 
+def use_threads(count: int) -> None:
+    """How many threads the mapped per-point functions of NLPs built from now on may use (1 in
+    a sweep's worker processes: one solve per core)."""
+    global THREADS
+    THREADS = max(1, int(count))
+
+
 def mapped(function: ca.Function, K: int, work: float | None = None) -> ca.Function:
     """``function`` over K points, on the machine's cores when the work pays for starting the
     threads (each call starts them: P2's per-point functions, 11-76 k instructions over the

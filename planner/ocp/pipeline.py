@@ -31,6 +31,7 @@ from planner.ocp.plan import Plan, make_plan, verify
 from planner.ocp.problem import PlanningProblem, build_problem
 from planner.ocp.warm_start import KINDS, initial_guess
 from planner.replay.simulate import Replay
+from planner.trajectory import Trajectory
 
 
 def solve_once(nlp: CollocationNLP, problem: PlanningProblem, warm_start, *, quiet: bool = True,
@@ -94,12 +95,14 @@ class Problem:
         ``goal`` may be an operational goal ``{position, orientation}`` where the case has one.
         ``duration``: T, or ``{min, max}`` for a free-time case. ``objective``: ``{term:
         weight}`` for terms non-zero at build (the others keep the case's weights).
-        ``warm_start``: ``reactionless``, ``linear``, ``none`` or a ``Plan``."""
+        ``warm_start``: ``reactionless``, ``linear``, ``none``, a ``Plan`` or a plan's
+        ``Trajectory`` (all coordinates, passive first; e.g. a neighbour's, in a sweep)."""
+        motion = isinstance(warm_start, (Plan, Trajectory))
         case = self.changed(start=start, goal=goal, duration=duration, objective=objective,
-                            warm_start=None if isinstance(warm_start, Plan) else warm_start)
+                            warm_start=None if motion else warm_start)
         problem = self.problem if case is self.case else self._resolve(case)
         self.nlp.check(problem)
-        spec = warm_start if isinstance(warm_start, Plan) else problem.settings.warm_start
+        spec = warm_start if motion else problem.settings.warm_start
         return solve_once(self.nlp, problem, spec, quiet=quiet, extra=extra, cache=self._cache,
                           case=case)
 
@@ -131,12 +134,14 @@ class Problem:
                                  field=f"{section}.{field}" if field else key) from None
         return case
 
-    def remeshed(self, mesh: np.ndarray) -> Problem:
-        """The same case on another mesh (interval boundaries in [0, 1]): a new build (the
-        system and its per-system functions, the resolved task and the warm-start cache are
-        shared)."""
-        return Problem(self.case, system=self.system, quiet=self.quiet, cache=self._cache,
-                       mesh=mesh, resolved=self.problem, **self._nlp_options)
+    def remeshed(self, mesh: np.ndarray, plan: Plan | None = None) -> Problem:
+        """The same case (or the case ``plan`` solved: a ``solve`` with changes) on another mesh
+        (interval boundaries in [0, 1]): a new build (the system and its per-system functions,
+        the resolved task and the warm-start cache are shared)."""
+        case, resolved = (self.case, self.problem) if plan is None else \
+            (plan.case, plan.problem)
+        return Problem(case, system=self.system, quiet=self.quiet, cache=self._cache,
+                       mesh=mesh, resolved=resolved, **self._nlp_options)
 
 
 def _plain(value):
@@ -160,9 +165,18 @@ def solve(case: Case | str | Path, *, refine: bool = False, quiet: bool = False,
     the error is (``planner.ocp.mesh``), warm-started by the last plan: up to
     ``MAX_REFINEMENTS`` refinements or ``MAX_INTERVALS`` intervals."""
     problem = Problem(case if isinstance(case, Case) else load_case(case), quiet=quiet)
-    plan = problem.solve(quiet=quiet, extra=extra)
+    return solve_refined(problem, refine=refine, quiet=quiet, extra=extra)
+
+
+def solve_refined(problem: Problem, *, refine: bool = False, quiet: bool = True,
+                  extra: float = 3.0, **changes: Any) -> Plan:
+    """``problem.solve(**changes)`` (start, goal, duration, objective, warm_start), then, with
+    ``intervals: auto`` or ``refine``, refined alone while the replay fails a check (as
+    ``solve``): the built problem stays on its grid, each refinement is a build of this case."""
+    plan = problem.solve(quiet=quiet, extra=extra, **changes)
     attempts = [_attempt(plan)]
     reason = "verified" if plan.verified else plan.status
+    requested = problem.problem.settings.requested
     if refine or problem.problem.settings.auto:
         while plan.status == "unverified":
             if len(attempts) > MAX_REFINEMENTS:
@@ -173,7 +187,7 @@ def solve(case: Case | str | Path, *, refine: bool = False, quiet: bool = False,
                 reason = f"still unverified: the next mesh has more than {MAX_INTERVALS} " \
                     "intervals"
                 break
-            refined = problem.remeshed(mesh)
+            refined = problem.remeshed(mesh, plan)
             candidate = refined.solve(quiet=quiet, extra=extra, warm_start=plan)
             attempts.append(_attempt(candidate))
             if candidate.status in ("failed", "infeasible"):  # keep the converged plan
@@ -183,8 +197,8 @@ def solve(case: Case | str | Path, *, refine: bool = False, quiet: bool = False,
             problem, plan = refined, candidate
             reason = "verified" if plan.verified else plan.status
     plan.attempts = attempts
-    plan.refinement = {"requested": problem.problem.settings.requested,
-                       "refinements": len(attempts) - 1, "reason": reason}
+    plan.refinement = {"requested": requested, "refinements": len(attempts) - 1,
+                       "reason": reason}
     return plan
 
 

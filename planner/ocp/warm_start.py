@@ -109,11 +109,13 @@ def fill_passive(problem: PlanningProblem, transcription: Transcription, path: J
 
 
 def from_plan(problem: PlanningProblem, transcription: Transcription, plan):
-    """An earlier plan's motion on this grid, time-scaled to this problem's duration."""
+    """An earlier plan's motion (a ``Plan``, or its ``Trajectory``: all coordinates, passive
+    first) on this grid, time-scaled to this problem's duration."""
     T = problem.duration
     times = transcription.point_times(T)
-    ratio = plan.duration / T
-    pos, vel, acc = plan.trajectory.interpolate(times * ratio)
+    motion = plan if isinstance(plan, Trajectory) else plan.trajectory
+    ratio = float(motion.t[-1]) / T
+    pos, vel, acc = motion.interpolate(times * ratio)
     m = problem.system.m
     vel, acc = vel * ratio, acc * ratio**2
     return point_values(problem, transcription, times, pos[:, :m], pos[:, m:], vel[:, :m],
@@ -142,9 +144,11 @@ def initial_guess(nlp, problem: PlanningProblem, spec, cache: dict | None = None
     """The warm start (``spec``: the case's ``warm_start`` section, or a ``Plan``) as a decision
     vector (``w``, None for IPOPT's own start) and its record."""
     start = time.perf_counter()
-    if not hasattr(spec, "kind"):  # a plan
+    if not hasattr(spec, "kind"):  # a plan, or a plan's trajectory
         guess, info = from_plan(problem, nlp.transcription, spec), {"kind": "plan"}
-        q_goal = problem.q_goal if problem.q_goal is not None else spec.knots("q")[-1]
+        motion = spec if isinstance(spec, Trajectory) else spec.trajectory
+        q_goal = problem.q_goal if problem.q_goal is not None else \
+            motion.pos[-1, problem.system.m:]
     else:
         q_goal = goal_configuration(problem) if spec.kind != "none" else None
         guess, info = warm_start(problem, nlp.transcription, spec, q_goal, cache)

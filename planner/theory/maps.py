@@ -60,28 +60,41 @@ def _grid_function(system) -> ca.Function:
     return ca.Function("grid", [eq.p, eq.q], [H_p, H_pq, J_p, J_q, J_hat])
 
 
-def coupling_maps(system: PartitionedSystem, q0: np.ndarray, p0: np.ndarray,
-                  joints: tuple[str, str], grid: int = 50, ranges=None) -> CouplingMaps:
-    """The maps over ``grid`` x ``grid`` values of two joints (their limits, else +-pi)."""
-    start = time.perf_counter()
-    i, j = (system.active.index(name) for name in joints)
+def map_axes(system: PartitionedSystem, joints: tuple[str, str], grid: int = 50,
+             ranges=None) -> tuple[np.ndarray, np.ndarray]:
+    """The grid values of the two joints: ``grid`` points over their limits (else +-pi), or
+    over ``ranges``."""
     limits = system.active_limits()
     axes = []
-    for k in (i, j):
+    for k in (system.active.index(name) for name in joints):
         lo, hi = limits["lower"][k], limits["upper"][k]
         lo = lo if np.isfinite(lo) else -np.pi
         hi = hi if np.isfinite(hi) else np.pi
         if ranges is not None:
             lo, hi = ranges[len(axes)]
         axes.append(np.linspace(lo, hi, grid))
-    A0, A1 = np.meshgrid(axes[0], axes[1], indexing="ij")
-    count = A0.size
+    return axes[0], axes[1]
+
+
+MAP_FIELDS = ("coupling_index", "compensability_index", "range_condition", "range_residual",
+              "null_space_dimension", "jacobian_min_singular_value")
+
+
+def map_points(system: PartitionedSystem, q0: np.ndarray, p0: np.ndarray,
+               joints: tuple[str, str], values: np.ndarray, threads: int = 2
+               ) -> dict[str, np.ndarray]:
+    """The maps' quantities (``MAP_FIELDS``) at points of the two joints' plane (``values``:
+    count x 2), the other coordinates at ``q0``, ``p0``; ``threads`` for the mapped function."""
+    i, j = (system.active.index(name) for name in joints)
+    values = np.atleast_2d(np.asarray(values, dtype=float))
+    count = len(values)
     Q = np.repeat(np.asarray(q0, dtype=float)[:, None], count, axis=1)
-    Q[i], Q[j] = A0.ravel(), A1.ravel()
+    Q[i], Q[j] = values[:, 0], values[:, 1]
     P = np.repeat(np.asarray(p0, dtype=float)[:, None], count, axis=1)
-    outputs = _grid_function(system).map(count, "thread", 2)(P, Q)
+    function = _grid_function(system)
+    mapped = function.map(count, "thread", threads) if threads > 1 else function.map(count)
     m, n = system.m, system.n
-    H_p, H_pq, J_p, J_q, J_hat = (np.array(o) for o in outputs)
+    H_p, H_pq, J_p, J_q, J_hat = (np.array(o) for o in mapped(P, Q))
     # horizontally concatenated blocks -> stacks (count, rows, cols)
     H_p = H_p.reshape(m, count, m).transpose(1, 0, 2)
     H_pq = H_pq.reshape(m, count, n).transpose(1, 0, 2)
@@ -89,18 +102,34 @@ def coupling_maps(system: PartitionedSystem, q0: np.ndarray, p0: np.ndarray,
     J_p = J_p.reshape(6, count, m).transpose(1, 0, 2)[:, rows]
     J_q = J_q.reshape(6, count, n).transpose(1, 0, 2)[:, rows]
     J_hat = J_hat.reshape(6, count, n).transpose(1, 0, 2)[:, rows]
-
-    coupling = fm.coupling_index_batch(H_p, H_pq)
-    null_dimension = fm.null_space_dimension_batch(H_pq)
     compensability = fm.compensability_batch(J_q, J_p)
-    jac_min = np.linalg.svd(J_hat, compute_uv=False).min(axis=1)
-    shape = A0.shape
-    return CouplingMaps(
-        joints=tuple(joints), axes=(axes[0], axes[1]),
-        coupling_index=coupling.reshape(shape),
-        compensability_index=compensability.index.reshape(shape),
-        range_condition=compensability.holds.reshape(shape),
-        range_residual=compensability.residual.reshape(shape),
-        null_space_dimension=null_dimension.reshape(shape),
-        jacobian_min_singular_value=jac_min.reshape(shape),
-        time_s=time.perf_counter() - start)
+    return {"coupling_index": fm.coupling_index_batch(H_p, H_pq),
+            "compensability_index": compensability.index,
+            "range_condition": compensability.holds,
+            "range_residual": compensability.residual,
+            "null_space_dimension": fm.null_space_dimension_batch(H_pq),
+            "jacobian_min_singular_value": np.linalg.svd(J_hat, compute_uv=False).min(axis=1)}
+
+
+def grid_points(axes: tuple[np.ndarray, np.ndarray]) -> np.ndarray:
+    """The grid's points (count x 2), the first joint's index slowest."""
+    A0, A1 = np.meshgrid(axes[0], axes[1], indexing="ij")
+    return np.column_stack([A0.ravel(), A1.ravel()])
+
+
+def assemble_maps(joints: tuple[str, str], axes: tuple[np.ndarray, np.ndarray],
+                  values: dict[str, np.ndarray], time_s: float) -> CouplingMaps:
+    """The maps from the quantities at every grid point (``grid_points`` order)."""
+    shape = (len(axes[0]), len(axes[1]))
+    return CouplingMaps(joints=tuple(joints), axes=(axes[0], axes[1]), time_s=time_s,
+                        **{name: np.asarray(values[name]).reshape(shape)
+                           for name in MAP_FIELDS})
+
+
+def coupling_maps(system: PartitionedSystem, q0: np.ndarray, p0: np.ndarray,
+                  joints: tuple[str, str], grid: int = 50, ranges=None) -> CouplingMaps:
+    """The maps over ``grid`` x ``grid`` values of two joints (their limits, else +-pi)."""
+    start = time.perf_counter()
+    axes = map_axes(system, joints, grid, ranges)
+    values = map_points(system, q0, p0, joints, grid_points(axes))
+    return assemble_maps(joints, axes, values, time.perf_counter() - start)
