@@ -8,8 +8,8 @@ the field, e.g. ``problems/p.yaml: model.base.stiffness: must be symmetric posit
 
 from __future__ import annotations
 
-from pathlib import Path
 from collections.abc import Callable
+from pathlib import Path
 from typing import Any, Literal
 
 import numpy as np

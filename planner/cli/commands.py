@@ -311,8 +311,15 @@ def coupling_map(args) -> int:
         raise InputError("needs two different joints", field="--joints")
     if args.grid < 2:
         raise InputError("must be at least 2", field="--grid")
-    maps = coupling_maps(system, case.default_active_start(system), np.zeros(system.m),
-                         tuple(args.joints), grid=args.grid)
+    _workers(args)
+    q0, p0 = case.default_active_start(system), np.zeros(system.m)
+    if args.workers is not None or args.scheduler:
+        from planner.sweep.maps import distributed_maps
+
+        maps = distributed_maps(case, tuple(args.joints), args.grid, q0, p0,
+                                workers=args.workers, scheduler=args.scheduler)
+    else:
+        maps = coupling_maps(system, q0, p0, tuple(args.joints), grid=args.grid)
     out = Path(args.out) if args.out else Path("results") / case.name
     units = system.units()
     with staged_directory(out) as stage:

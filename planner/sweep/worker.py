@@ -17,6 +17,7 @@ import threading
 import time
 import traceback
 from collections import OrderedDict
+from collections.abc import Callable
 from contextlib import suppress
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -35,7 +36,7 @@ from planner.sweep.spec import overridden, resolvable_changes
 from planner.trajectory import Trajectory
 
 PLUGIN = "planner-sweep"
-MAX_PROBLEMS = 16  # built problems a worker keeps (one per structure), least recently used out
+MAX_PROBLEMS = 16  # built problems (one per structure) a worker keeps, least recently used out
 CONVERGED = ("optimal", "acceptable", "unverified")  # plans a neighbour may start from
 SINGLE_THREAD = {"OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
 
@@ -97,22 +98,24 @@ class SweepWorker(WorkerPlugin):
             with suppress(ValueError):  # not the main thread: nothing to do
                 signal.signal(signal.SIGINT, signal.SIG_IGN)
 
-    def built(self, setup: Setup, job: Job, case) -> tuple[Built, float]:
-        """The problem built for the job's structure (built now if new: and how long it took)."""
-        key = (setup.token, job.structure)
+    def cached(self, key: Any, make: Callable[[], Any]) -> tuple[Any, float]:
+        """The value kept under ``key``, made now if new (and how long that took, else 0)."""
         with self.lock:
-            entry = self.problems.get(key)
-            if entry is not None:
+            if key in self.problems:
                 self.problems.move_to_end(key)
-                return entry, 0.0
+                return self.problems[key], 0.0
         start = time.perf_counter()
-        entry = Built(Problem(case, quiet=True))
+        value = make()
         seconds = time.perf_counter() - start
         with self.lock:
-            self.problems[key] = entry
+            self.problems[key] = value
             while len(self.problems) > MAX_PROBLEMS:
                 self.problems.popitem(last=False)
-        return entry, seconds
+        return value, seconds
+
+    def built(self, setup: Setup, job: Job, case) -> tuple[Built, float]:
+        """The problem built for the job's structure (built now if new: and how long it took)."""
+        return self.cached((setup.token, job.structure), lambda: Built(Problem(case, quiet=True)))
 
 
 def worker_plugin() -> SweepWorker:
