@@ -584,6 +584,17 @@ def parse_yaml(text: str):
     return yaml.load(text, Loader=_Loader)
 
 
+SWEEPS = "sweeps"  # the folder of problems/ that holds sweep files, not cases
+
+
+def case_files(folder: str | Path) -> list[Path]:
+    """The case files under ``folder`` (``problems/``), sorted; the sweep files of its
+    ``sweeps/`` folder are not cases."""
+    folder = Path(folder)
+    return sorted(path for path in folder.rglob("*.yaml")
+                  if SWEEPS not in path.relative_to(folder).parts[:-1])
+
+
 def is_file(path: Path, *, file: str | None = None, field: str | None = None) -> bool:
     """Whether ``path`` names a file; a path the system cannot look up at all (a name too
     long, a directory that cannot be searched) is bad input, not a bug."""
@@ -611,10 +622,10 @@ def load_case(path: str | Path, overrides: list[str] | None = None,
     return case_from_dict(apply_overrides(data, overrides, str(path), names), source=path)
 
 
-def read_case_data(path: Path) -> Any:
-    """A case file's YAML as plain data (not validated yet)."""
+def read_case_data(path: Path, what: str = "case file") -> Any:
+    """A case file's (or another planner YAML file's) data, not validated yet."""
     if not is_file(path, file=str(path)):
-        raise InputError("case file not found", file=str(path))
+        raise InputError(f"{what} not found", file=str(path))
     try:
         text = path.read_text(encoding="utf-8")
     except UnicodeDecodeError as error:

@@ -17,6 +17,7 @@ import pytest
 from support import ROOT
 
 import planner
+from planner.case import case_files
 
 GOLDEN = sorted((Path(__file__).resolve().parent / "golden").glob("*.json"))
 
@@ -24,7 +25,7 @@ GOLDEN = sorted((Path(__file__).resolve().parent / "golden").glob("*.json"))
 def test_every_plannable_case_has_a_golden_record():
     recorded = {json.loads(path.read_text())["case"] for path in GOLDEN}
     cases = set()
-    for path in (ROOT / "problems").rglob("*.yaml"):
+    for path in case_files(ROOT / "problems"):
         case = planner.load_case(path)
         if case.task is not None and case.task.goal is not None \
                 and not case.model.secondary_joints:

@@ -35,7 +35,7 @@ from typing import Any
 
 import yaml
 
-from planner.case import parse_yaml
+from planner.case import case_files, parse_yaml
 from planner.interrupts import temporary_directory, write_text
 
 Main = Callable[[list[str]], int]  # the command line's entry point, planner.cli.main
@@ -76,7 +76,7 @@ class Vocabulary:
 def seeds(root: Path) -> list[Seed]:
     """Every case file of ``root/problems``, parsed, its ``model.urdf`` made absolute."""
     out = []
-    for path in sorted((root / "problems").rglob("*.yaml")):
+    for path in case_files(root / "problems"):
         data = parse_yaml(path.read_text())
         urdf = Path(data["model"]["urdf"])
         data["model"]["urdf"] = str((path.parent / urdf).resolve())

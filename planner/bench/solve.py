@@ -23,7 +23,7 @@ from pathlib import Path
 import numpy as np
 
 from planner.bench.common import fresh_process, machine
-from planner.case import load_case
+from planner.case import case_files, load_case
 from planner.interrupts import write_text
 from planner.jsonio import dumps
 from planner.ocp.nlp import conserved_components
@@ -172,7 +172,7 @@ def ablation(case_path: Path) -> dict:
 def library(root: Path) -> list[Path]:
     """The plannable cases of problems/ (macro-mini is analysis only)."""
     cases = []
-    for path in sorted((root / "problems").rglob("*.yaml")):
+    for path in case_files(root / "problems"):
         if path.parent.name == "benchmarks":  # the peers' reference problems: bench peers
             continue
         case = load_case(path)

@@ -16,8 +16,9 @@ import os
 import secrets
 import sys
 import time
+import warnings
 from collections.abc import Iterator
-from contextlib import contextmanager, suppress
+from contextlib import contextmanager, nullcontext, suppress
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -72,6 +73,7 @@ class Options:
     reuse: bool = True  # False: build every case anew (the benchmark's contrast)
     extra: float = 3.0
     report: bool = True  # sweep.md and figures (with an out folder)
+    timing: dict | None = None  # filled with the run's times (the benchmark)
 
 
 @contextmanager
@@ -108,19 +110,36 @@ def dask_client(workers: int | None, scheduler: str | None, verbose: bool = Fals
             cluster = None
         else:
             count = workers or cores()
-            with activity(f"starting a local Dask cluster of {count} workers"):
+            with activity(f"starting a local Dask cluster of {count} workers"), \
+                    warnings.catch_warnings():
+                if level > logging.WARNING:
+                    warnings.simplefilter("ignore")  # e.g. "port 8787 is already in use"
+                # no dashboard; the scheduler's own HTTP routes on a free local port
                 cluster = LocalCluster(n_workers=count, threads_per_worker=1, processes=True,
-                                       dashboard_address=None, silence_logs=level,
-                                       env={**SINGLE_THREAD, "PLANNER_THREADS": "1"})
+                                       dashboard_address="127.0.0.1:0",
+                                       scheduler_kwargs={"dashboard": False},
+                                       silence_logs=level, env=dict(SINGLE_THREAD))
                 client = Client(cluster)
         try:
             client.register_plugin(SweepWorker(local=cluster is not None))
-            yield client
+            with on_interrupt(kill_local_processes) if cluster is not None else nullcontext():
+                yield client
         finally:
             with suppress(Exception):  # closing a cluster that is going away anyway
                 client.close()
                 if cluster is not None:
                     cluster.close()
+
+
+def kill_local_processes() -> None:
+    """On an interrupt: end this process's children at once (the local cluster's workers and
+    multiprocessing's resource tracker, which would otherwise print a warning after the
+    interrupt's line)."""
+    import psutil
+
+    for process in psutil.Process().children(recursive=True):
+        with suppress(psutil.Error):
+            process.kill()
 
 
 def worker_slots(client) -> int:
@@ -251,9 +270,12 @@ def execute(sweep: Sweep, jobs: list[Job], setup: Setup, options: Options
     progress = Progress(total, before, 0, enabled=not options.quiet)
     rows: list[dict[str, Any]] = []
     where = f" in {out / ROWS}" if out is not None else ""
+    timing = {} if options.timing is None else options.timing
+    timing["start"] = time.perf_counter()
     try:
         with dask_client(options.workers, options.scheduler, options.verbose) as client, \
                 on_interrupt(progress.clear):
+            timing["submitted"] = time.perf_counter()
             futures = submit(client, jobs, setup, sweep.warm_start == "neighbour")
             finished = as_completed(list(futures))
             while True:
@@ -270,6 +292,8 @@ def execute(sweep: Sweep, jobs: list[Job], setup: Setup, options: Options
                         write_text(Path(setup.plans_dir) / str(outcome.row["case_id"])
                                    / "solution.json", outcome.solution)
                     progress.update(outcome.row)
+                    timing.setdefault("first_row", time.perf_counter())
+            timing["last_row"] = time.perf_counter()
         progress.finish()
     finally:
         if log is not None:

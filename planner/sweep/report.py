@@ -67,6 +67,8 @@ class Axes:
 
 
 def _label(value: Any) -> str:
+    if isinstance(value, float):
+        return f"{value:.6g}"
     text = value if isinstance(value, str) else json.dumps(value)
     return text if len(text) <= 24 else text[:21] + "..."
 
@@ -150,7 +152,7 @@ def status_figure(rows: list[dict], axes: list[Axes], path: Path) -> Path:
         else:
             plot.set_yticks([])
         plot.set_title(title or "status", fontsize=8)
-        plot.legend(fontsize=7, loc="best")
+        plot.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.2), ncol=2)
     return _save(figure, path)
 
 

@@ -171,7 +171,7 @@ def load_sweep(path: str | Path, coordinates=None) -> Sweep:
     key paths that name a coordinate, e.g. ``planner.model.urdf.coordinate_names``)."""
     path = Path(path)
     label = str(path)
-    data = read_case_data(path)
+    data = read_case_data(path, "sweep file")
     if not isinstance(data, dict):
         raise InputError("a sweep file must be a mapping (key: value) at the top level",
                          file=label)

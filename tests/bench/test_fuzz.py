@@ -13,6 +13,7 @@ from hypothesis import strategies as st
 from support import ROOT
 
 from planner.bench import fuzz
+from planner.case import case_files
 from planner.cli import main
 
 LIBRARY = fuzz.seeds(ROOT)
@@ -21,7 +22,7 @@ EXAMPLES_PER_CASE = 18  # x 17 cases: 306 examples
 
 
 def test_every_case_is_a_seed():
-    assert len(LIBRARY) == len(list((ROOT / "problems").rglob("*.yaml"))) == 17
+    assert len(LIBRARY) == len(case_files(ROOT / "problems")) == 17
     assert EXAMPLES_PER_CASE * len(LIBRARY) >= 300
 
 

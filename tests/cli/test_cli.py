@@ -10,6 +10,7 @@ import pytest
 from support import PROBLEMS, ROOT
 
 from planner import __version__
+from planner.case import case_files
 from planner.cli import main
 
 PLANAR = str(PROBLEMS / "free_floating/planar_3r.yaml")
@@ -34,7 +35,7 @@ def test_version_and_help(capsys):
 
 
 def test_validate_all_problems(capsys):
-    cases = sorted(str(p) for p in PROBLEMS.rglob("*.yaml"))
+    cases = [str(p) for p in case_files(PROBLEMS)]
     assert len(cases) >= 7
     assert main(["validate", *cases]) == 0
     assert capsys.readouterr().out.count(": ok") == len(cases)

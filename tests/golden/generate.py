@@ -20,9 +20,10 @@ HERE = Path(__file__).resolve().parent
 
 def plannable_cases() -> list[Path]:
     import planner
+    from planner.case import case_files
 
     out = []
-    for path in sorted((ROOT / "problems").rglob("*.yaml")):
+    for path in case_files(ROOT / "problems"):
         case = planner.load_case(path)
         if case.task is not None and case.task.goal is not None \
                 and not case.model.secondary_joints:

@@ -21,15 +21,18 @@ from support import PROBLEMS, ROOT
 
 import planner
 from planner.cli import main
+from planner.io.results import read_plan
 
 P2 = PROBLEMS / "benchmarks/p2_flexible_2r.yaml"
+FLEXIBLE = PROBLEMS / "flexible_base/flexible_2r.yaml"
 GRID = {"task.duration": [1.5, 2.0], "task.goal.joint1": [1.2, 1.4, 1.5707963267948966]}
 
 
 @pytest.fixture(scope="module")
 def scheduler():
     with LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
-                      dashboard_address=None, silence_logs=50) as cluster:
+                      dashboard_address="127.0.0.1:0", scheduler_kwargs={"dashboard": False},
+                      silence_logs=50) as cluster:
         yield cluster.scheduler_address
 
 
@@ -66,6 +69,22 @@ def test_a_grid_gives_the_rows_of_separate_solves(scheduler, tmp_path, capsys):
     capsys.readouterr()
 
 
+def test_a_case_refined_alone_is_the_separate_refined_solve(scheduler):
+    """On a stiffer base the 50-interval grid fails the gate: each case is refined on its own
+    (the built problem stays on 50 intervals), as ``planner.solve`` refines it."""
+    vary = {"model.base.stiffness": [400.0], "task.duration": [2.6, 2.8, 3.0]}
+    rows = planner.sweep(FLEXIBLE, vary, scheduler=scheduler).to_pylist()
+    assert any(r["build_time_s"] == 0.0 for r in rows)  # 3 cases, 2 workers: one re-solved
+    for row in rows:
+        alone = planner.solve(planner.load_case(FLEXIBLE, [
+            "model.base.stiffness=400.0", f"task.duration={row['task.duration']!r}"]),
+            quiet=True)
+        assert row["refined"] and row["intervals"] == alone.transcription.intervals == 100
+        assert row["status"] == alone.status == "optimal"
+        for key, value in alone.objective.items():  # measured: equal to the last bit
+            assert row[f"objective.{key}"] == pytest.approx(value, rel=1e-9, abs=1e-15)
+
+
 def test_neighbour_chains_and_structures(scheduler, tmp_path):
     """Two stiffnesses (two structures: each worker builds each once) by three durations,
     each case warm-started by the previous case of its chunk (one chunk per worker)."""
@@ -80,24 +99,37 @@ def test_neighbour_chains_and_structures(scheduler, tmp_path):
     assert rows[4]["objective.total"] == pytest.approx(alone.objective["total"], rel=1e-6)
 
 
-def test_a_case_that_fails_in_a_worker_is_a_row(scheduler, tmp_path):
+def test_a_case_that_fails_in_a_worker_is_a_row(scheduler, tmp_path, capsys):
     """joint2 = -4 is outside the URDF's limits: the schema lets it by, the solve's resolve
-    against the system does not."""
-    rows = planner.sweep(P2, {"task.goal.joint2": [-1.0, -4.0]}, scheduler=scheduler,
-                         out=tmp_path / "s").to_pylist()
+    against the system does not. --keep-plans writes the plan of the case that has one."""
+    sweep = tmp_path / "fail.yaml"
+    sweep.write_text(yaml.safe_dump({"case": str(P2), "vary": {"task.goal.joint2": [-1.0,
+                                                                                   -4.0]}}))
+    out = tmp_path / "s"
+    assert main(["sweep", str(sweep), "--out", str(out), "--scheduler", scheduler,
+                 "--keep-plans", "--quiet"]) == 0
+    assert capsys.readouterr().out == f"sweep: 2 cases (1 verified, 1 failed); wrote {out}/\n"
+    rows = pq.read_table(out / "sweep.parquet").to_pylist()
     assert rows[0]["status"] == "optimal" and rows[0]["error"] is None
     assert rows[1]["status"] == "error"
     assert rows[1]["error"].endswith("task.goal: joint2 = -4 is outside its position limits "
                                      "[-3.1416, 3.1416]")
-    assert "| 1 | -4.0 | error | " in (tmp_path / "s" / "sweep.md").read_text()
+    assert "| 1 | -4 | error | " in (out / "sweep.md").read_text()
+    plan = read_plan(out / "plans/0/solution.json")  # its URDF found from where it is
+    assert plan.objective["total"] == rows[0]["objective.total"]
+    assert not (out / "plans/1").exists()
 
 
 def _lines(path) -> list[str]:
     return path.read_text().splitlines() if path.is_file() else []
 
 
-def _run_until(args: list[str], rows_path, rows: int, signum: int) -> subprocess.Popen:
-    """``planner ARGS`` killed by ``signum`` once rows.jsonl has ``rows`` lines."""
+def _run_until(args: list[str], rows_path, rows: int, signum: int,
+               keep: bool = False) -> subprocess.Popen:
+    """``planner ARGS`` killed by ``signum`` once rows.jsonl has ``rows`` lines (``keep``: its
+    child processes, as psutil sees them then, in ``.children``)."""
+    import psutil
+
     process = subprocess.Popen([sys.executable, "-m", "planner", *args], cwd=ROOT,
                                stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
                                preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
@@ -106,6 +138,8 @@ def _run_until(args: list[str], rows_path, rows: int, signum: int) -> subprocess
         assert process.poll() is None, process.stderr.read()
         assert time.monotonic() < deadline
         time.sleep(0.01)
+    if keep:
+        process.children = psutil.Process(process.pid).children(recursive=True)
     process.send_signal(signum)
     process.wait(timeout=20)
     return process
@@ -139,6 +173,26 @@ def test_a_killed_sweep_resumes_to_the_complete_table(scheduler, tmp_path):
     sweep.write_text(sweep.read_text().replace("2.2", "2.4"))
     assert main([*args, "--resume"]) == 2
     assert main(args) == 2  # rows there already, no --resume
+
+
+def test_ctrl_c_on_a_local_cluster_leaves_one_line_and_no_process(tmp_path):
+    """The sweep's own cluster: its workers and multiprocessing's helper end with it, silently
+    (the resource tracker would warn about leaked semaphores after the interrupt's line)."""
+    import psutil
+
+    sweep = tmp_path / "local.yaml"
+    sweep.write_text(yaml.safe_dump({"case": str(P2), "vary": {
+        "task.duration": [1.6, 1.8, 2.0, 2.2, 2.4, 2.6, 2.8, 3.0]}}))
+    out = tmp_path / "out"
+    process = _run_until(["sweep", str(sweep), "--out", str(out), "--workers", "2", "--quiet"],
+                         out / "rows.jsonl", 1, signal.SIGINT, keep=True)
+    children = process.children
+    assert process.returncode == 130
+    err = process.stderr.read()
+    assert len(err.splitlines()) == 1 and "while sweeping: " in err, err
+    time.sleep(0.5)
+    alive = [c for c in children if c.is_running() and c.status() != psutil.STATUS_ZOMBIE]
+    assert not alive, alive
 
 
 def test_map_in_chunks_on_the_cluster_is_the_map_of_one_process(scheduler, tmp_path, capsys):
