@@ -15,13 +15,15 @@ Writes ``results/SWEEPS.md`` and ``results/bench-sweep.json``. Time it on a quie
 
 from __future__ import annotations
 
+import itertools
 import math
 import statistics
+import sys
 import time
 from pathlib import Path
 
 from planner.bench.common import machine
-from planner.interrupts import temporary_directory, write_text
+from planner.interrupts import run_child, temporary_directory, write_text
 from planner.jsonio import dumps
 from planner.model.urdf import coordinate_names
 from planner.sweep.engine import Options, dask_client, run_sweep
@@ -65,7 +67,8 @@ def timed_sweep(sweep: Sweep, workers: int, reuse: bool = True) -> dict:
     builds = [r["build_time_s"] for r in rows if r.get("build_time_s")]
     median, mean = statistics.median(case_s), statistics.fmean(case_s)
     overhead = wall * workers / len(rows) - median
-    return {"workers": workers, "cases": len(rows), "reuse": reuse, "wall_s": wall,
+    return {**spans(timing.get("spans", []), len(rows)),
+            "workers": workers, "cases": len(rows), "reuse": reuse, "wall_s": wall,
             "total_s": total, "cluster_start_s": timing["submitted"] - timing["start"],
             "first_row_s": timing["first_row"] - timing["submitted"],
             "rate": len(rows) / wall, "median_case_s": median,
@@ -77,6 +80,21 @@ def timed_sweep(sweep: Sweep, workers: int, reuse: bool = True) -> dict:
             "mean_case_s": mean, "overhead_vs_mean_s": wall * workers / len(rows) - mean,
             "statuses": {s: sum(r["status"] == s for r in rows)
                          for s in sorted({r["status"] for r in rows})}}
+
+
+def spans(spans: list[tuple], cases: int) -> dict:
+    """Where a worker's time went beyond its cases' solves, per case: waiting between two
+    tasks (Dask: the result sent, the next task received) and, inside a task, what is not the
+    case's solve (the case's data validated, a build, the row made)."""
+    by_worker: dict[int, list[tuple]] = {}
+    for case_s, pid, start, end in (s for s in spans if len(s) == 4):
+        by_worker.setdefault(pid, []).append((start, end, case_s or 0.0))
+    gaps = inside = 0.0
+    for tasks in by_worker.values():
+        tasks.sort()
+        gaps += sum(max(0.0, b[0] - a[1]) for a, b in itertools.pairwise(tasks))
+        inside += sum(end - start - case_s for start, end, case_s in tasks)
+    return {"gap_per_case_s": gaps / max(cases, 1), "in_task_per_case_s": inside / max(cases, 1)}
 
 
 def _noop(previous=None) -> int:
@@ -98,6 +116,22 @@ def scheduler_costs(workers: int = 2) -> dict:
         future.result()
         chained = (time.perf_counter() - start) / CHAIN_TASKS
     return {"per_task_s": independent, "per_chained_task_s": chained}
+
+
+def shell_loop(sweep: Sweep, count: int = 3) -> dict:
+    """Today's way: a ``planner solve --set ...`` process per case (compile cache as it is):
+    the median wall time of ``count`` of them."""
+    walls = []
+    with temporary_directory() as scratch:
+        for i, values in enumerate(sweep.cases[:count]):
+            sets = [item for key, value in values.items()
+                    for item in ("--set", f"{key}={value!r}")]
+            start = time.perf_counter()
+            run_child([sys.executable, "-m", "planner", "solve", str(CASE), *sets, "--quiet",
+                       "--no-plots", "--out", str(Path(scratch) / str(i))], timeout=600)
+            walls.append(time.perf_counter() - start)
+    median = statistics.median(walls)
+    return {"cases": len(walls), "median_case_s": median, "rate": 1.0 / median}
 
 
 def driver_cost(row: dict, count: int = 2000) -> float:
@@ -134,14 +168,15 @@ def run(out_dir: str = "results", cases: int = 1000) -> dict:
     runs = [timed_sweep(sweep, 1), timed_sweep(sweep, 2)]
     small = subset(sweep, min(len(sweep.cases), max(8, len(sweep.cases) // 10)))
     rebuild = [timed_sweep(small, 2, reuse=False), timed_sweep(small, 2)]
+    loop = shell_loop(sweep)
     costs = scheduler_costs()
     row = {"case_id": 0, **{k: 1.0 for k in range(60)}}
     row_s = driver_cost({str(k): v for k, v in row.items()})
     report = {"machine": machine(), "case": str(CASE.relative_to(CASE.parents[2])),
               "cases": len(sweep.cases), "grid": {k: v.count for k, v in sweep.vary.items()},
-              "runs": runs, "rebuild": rebuild, "scheduler": costs, "driver_row_s": row_s,
-              "projection": [projection(runs[0], costs, row_s, n)
-                             for n in (len(sweep.cases), 100_000)]}
+              "runs": runs, "rebuild": rebuild, "shell_loop": loop, "scheduler": costs,
+              "driver_row_s": row_s,
+              "projection": [projection(runs[0], costs, row_s, n) for n in (1000, 100_000)]}
     report["efficiency"] = runs[1]["rate"] / (2 * runs[0]["rate"])
     out = Path(out_dir)
     write_text(out / "bench-sweep.json", dumps(report) + "\n")
@@ -184,15 +219,20 @@ def markdown(report: dict) -> str:
                   f"median case time; at most {100 * worst:.1f}% of it (target <= 20%: "
                   f"{_verdict(worst <= 0.2)}). The case times are skewed (a few cases take "
                   "more iterations), so the median understates the work: the overhead against "
-                  "the mean case time is the part no case's solve explains. Statuses: "
+                  "the mean case time is the part no case's solve explains. Of it, per case: "
+                  + "; ".join(f"{r['workers']} worker(s): {1e3 * r['gap_per_case_s']:.1f} ms "
+                              f"waiting between tasks, {1e3 * r['in_task_per_case_s']:.1f} ms in "
+                              "a task outside the solve (builds included)" for r in runs)
+                  + " (a worker's imports come before its first task: in the first row's "
+                    "latency). Statuses: "
                   + "; ".join(f"{r['workers']} worker(s): " + ", ".join(
                       f"{n} {s}" for s, n in r["statuses"].items()) for r in runs) + "."]
-    lines += _rebuild_lines(report["rebuild"])
+    lines += _rebuild_lines(report["rebuild"], report["shell_loop"])
     lines += _scaling_lines(report)
     return "\n".join(lines) + "\n"
 
 
-def _rebuild_lines(rebuild: list[dict]) -> list[str]:
+def _rebuild_lines(rebuild: list[dict], loop: dict) -> list[str]:
     fresh, reused = rebuild
     per_fresh = fresh["median_case_s"] + fresh["median_build_s"]
     return ["", "## Rebuilding every case, for contrast", "",
@@ -204,15 +244,22 @@ def _rebuild_lines(rebuild: list[dict]) -> list[str]:
             f"| rebuilt per case | {fresh['rate']:.2f} | {per_fresh:.3f} (build "
             f"{fresh['median_build_s']:.3f}) | {fresh['builds']} | {fresh['build_s']:.1f} |",
             f"| built once per worker | {reused['rate']:.2f} | {reused['median_case_s']:.3f} | "
-            f"{reused['builds']} | {reused['build_s']:.1f} |", "",
-            f"Reusing the built problem is {reused['rate'] / fresh['rate']:.1f}x the rate."]
+            f"{reused['builds']} | {reused['build_s']:.1f} |",
+            f"| a `planner solve --set ...` process per case (one at a time) | "
+            f"{loop['rate']:.2f} | {loop['median_case_s']:.3f} | {loop['cases']} | - |", "",
+            f"A case on a built problem takes {reused['median_case_s']:.3f} s, rebuilding it "
+            f"{per_fresh:.3f} s ({reused['rate'] / fresh['rate']:.1f}x the sweep's rate), a "
+            f"process per case {loop['median_case_s']:.3f} s (mostly the process's start and "
+            "imports). The builds here hit the compile cache (`PLANNER_CACHE`), as a sweep's "
+            "do after its first."]
 
 
 def _scaling_lines(report: dict) -> list[str]:
     costs, one = report["scheduler"], report["runs"][0]
     lines = ["", "## 64 workers", "",
-             f"Measured here: the scheduler takes {1e3 * costs['per_task_s']:.2f} ms per "
-             f"independent task ({NOOP_TASKS} no-op tasks at once) and "
+             f"Measured here: a task costs the client, the scheduler and a worker together "
+             f"{1e3 * costs['per_task_s']:.2f} ms when independent ({NOOP_TASKS} no-op tasks at "
+             "once: an upper bound of the scheduler's own cost) and "
              f"{1e3 * costs['per_chained_task_s']:.2f} ms per task of a chain (a neighbour "
              f"warm start's hop); the driver {1e3 * report['driver_row_s']:.3f} ms per row "
              f"(JSON, append, flush); a worker's first row comes "

@@ -286,6 +286,8 @@ def execute(sweep: Sweep, jobs: list[Job], setup: Setup, options: Options
                         break
                     outcome = _outcome(future, futures.pop(future))
                     rows.append(outcome.row)
+                    timing.setdefault("spans", []).append(
+                        (outcome.row.get("case_time_s"), *outcome.span))
                     if log is not None:
                         log.append(outcome.row)
                     if outcome.solution is not None:

@@ -70,6 +70,7 @@ class Outcome:
     trajectory: Trajectory | None = None
     coordinates: tuple | None = None  # (passive, active) names of the trajectory's columns
     solution: str | None = None  # solution.json's text, with --keep-plans
+    span: tuple = ()  # (worker process id, task start, task end): time.time() on the worker
 
 
 @dataclass
@@ -125,7 +126,10 @@ def worker_plugin() -> SweepWorker:
 
 def run_case(job: Job, previous: Outcome | None, setup: Setup) -> Outcome:
     """Solve one case on this worker; its row (never an exception)."""
-    return solve_case(job, previous, setup, worker_plugin())
+    start = time.time()
+    outcome = solve_case(job, previous, setup, worker_plugin())
+    outcome.span = (os.getpid(), start, time.time())
+    return outcome
 
 
 def solve_case(job: Job, previous: Outcome | None, setup: Setup, plugin: SweepWorker) -> Outcome:

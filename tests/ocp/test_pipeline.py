@@ -398,3 +398,15 @@ def test_mapped_functions_use_threads_only_for_enough_work(monkeypatch):
     assert nlp_module.mapped(small, 100).class_name() == "Map"
     assert nlp_module.mapped(small, 100, work=5_000).class_name() == "ThreadMap"  # 500 k
     assert nlp_module.mapped(small, 10, work=5_000).class_name() == "Map"  # 50 k
+
+
+def test_a_plans_trajectory_warm_starts_as_the_plan_does():
+    """A sweep's neighbour warm start is the previous plan's trajectory (what travels between
+    workers): the same guess as the plan itself, so the same solve to the last bit."""
+    problem = planner.build(load_case(FLEX))
+    plan = problem.solve()
+    from_plan = problem.solve(duration=2.2, warm_start=plan)
+    from_trajectory = problem.solve(duration=2.2, warm_start=plan.trajectory)
+    assert from_trajectory.warm_start["kind"] == "plan"
+    assert from_trajectory.objective == from_plan.objective
+    assert from_trajectory.iterations == from_plan.iterations
