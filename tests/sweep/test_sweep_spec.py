@@ -149,3 +149,15 @@ def test_bad_sweep_keys_and_options(tmp_path, capsys):
     assert main(["sweep", str(missing)]) == 2
     assert capsys.readouterr().err.startswith(f"planner: error: {missing.parent}/nowhere.yaml: "
                                               "case file not found")
+
+
+def test_bench_sweep_accounts_for_the_workers_time(capsys):
+    from planner.bench.sweep import family, spans
+
+    # worker 7: two tasks 0.5 s apart, each 0.1 s longer than its case's solve
+    measured = spans([(1.0, 7, 10.0, 11.1), (2.0, 7, 11.6, 13.7), (1.0, 8, 10.0, 11.0)], 3)
+    assert measured["gap_per_case_s"] == pytest.approx(0.5 / 3)
+    assert measured["in_task_per_case_s"] == pytest.approx(0.2 / 3)
+    assert len(family(1000).cases) == 1000 and len(family(40).cases) == 40
+    assert main(["bench", "sweep", "--cases", "3"]) == 2
+    assert capsys.readouterr().err == "planner: error: --cases: must be at least 4\n"
