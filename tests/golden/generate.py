@@ -20,9 +20,10 @@ HERE = Path(__file__).resolve().parent
 
 def plannable_cases() -> list[Path]:
     import planner
+    from planner.case import case_files
 
     out = []
-    for path in sorted((ROOT / "problems").rglob("*.yaml")):
+    for path in case_files(ROOT / "problems"):
         if path.parent.name == "real":  # the real robots: a compile and a 13-DOF solve each,
             continue                    # too slow for every test run (planner bench solve has them)
         case = planner.load_case(path)
