@@ -779,7 +779,7 @@ def _list_index(data: dict, items: list, where: str, part: str, names: Names | N
                 file: str | None, field: str) -> int:
     """The position in the list at ``where`` that ``part`` names: a number from 0, or a
     coordinate name of that list."""
-    if part.isdigit():
+    if (part.isascii() and part.isdigit()):
         if int(part) >= len(items):
             raise InputError(f"position {part} is out of range: {where} has {len(items)} "
                              f"entries (0..{len(items) - 1})", file=file, field=field)

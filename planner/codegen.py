@@ -26,8 +26,9 @@ import shutil
 import signal
 import subprocess
 import sys
+import threading
 import time
-from contextlib import ExitStack
+from contextlib import ExitStack, suppress
 from pathlib import Path
 
 import casadi as ca
@@ -99,7 +100,9 @@ def compiled_many(functions: list[ca.Function], flags: tuple[str, ...] = FLAGS
     return [ca.external(f.name(), str(lib)) for f, lib in zip(functions, libraries, strict=True)]
 
 
-PENDING_TTL_S = 900.0  # a pending marker older than this is a compile that died
+PENDING_TTL_S = 120.0  # a pending marker not touched for this long is a compile that died
+HEARTBEAT_S = 20.0  # how often the background compile touches its markers
+NICE_ENV = "PLANNER_BACKGROUND_NICE"  # its nice value (default 19; the tests use 0)
 
 
 def background_allowed() -> bool:
@@ -140,10 +143,17 @@ def compile_in_background(functions: list[ca.Function], flags: tuple[str, ...] =
     markers = []
     for function, library in todo:
         marker = pending_path(library)
-        tmp = marker.with_suffix(f".{os.getpid()}.tmp")
-        tmp.write_text(function.serialize())
-        os.replace(tmp, marker)  # the marker holds the function to compile
+        if marker.exists():
+            marker.unlink(missing_ok=True)  # stale (not pending): its compile died
+        try:  # claimed atomically: one compile per library, however many processes ask
+            descriptor = os.open(marker, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o644)
+        except FileExistsError:
+            continue
+        with os.fdopen(descriptor, "w") as handle:
+            handle.write(function.serialize())  # the marker holds the function to compile
         markers.append(str(marker))
+    if not markers:
+        return libraries
     # its own process group (a Ctrl-C of the solve does not reach it) but the same session:
     # with the kernel's autogroups a new session would share the cores equally with the solve
     # whatever its nice value (measured: P3's first solve 2.0 -> 5.6 s)
@@ -156,8 +166,17 @@ def compile_in_background(functions: list[ca.Function], flags: tuple[str, ...] =
 def _compile_pending(flags: tuple[str, ...], markers: list[Path]) -> None:
     """The background process: compile each marker's function, then remove the marker; a
     failure is left in a ``.failed`` file beside it (so that it is not retried every run)."""
-    os.nice(19)  # the solve that started it comes first
+    os.nice(int(os.environ.get(NICE_ENV, "19")))  # the solve that started it comes first
     signal.signal(signal.SIGHUP, signal.SIG_IGN)  # outlives the terminal of its solve
+    done = threading.Event()
+
+    def heartbeat() -> None:  # fresh markers: nobody takes this compile for dead
+        while not done.wait(HEARTBEAT_S):
+            for marker in markers:
+                with suppress(OSError):
+                    os.utime(marker)
+
+    threading.Thread(target=heartbeat, daemon=True).start()
     try:
         functions = [ca.Function.deserialize(marker.read_text()) for marker in markers]
         compiled_many(functions, flags)
@@ -165,6 +184,7 @@ def _compile_pending(flags: tuple[str, ...], markers: list[Path]) -> None:
         for marker in markers:
             failed_path(marker).write_text(f"{error}\n")
     finally:
+        done.set()
         for marker in markers:
             marker.unlink(missing_ok=True)
 

@@ -345,7 +345,8 @@ def child(args: list[str], **options: Any) -> Iterator[subprocess.Popen]:
         # its own process group (a terminal's Ctrl-C reaches only us), in our session: a
         # new session is a new scheduler autogroup, which gets an equal share of the cores
         # whatever its nice value (a background compile slowed P3's first solve 2.0 -> 5.6 s)
-        process = subprocess.Popen(args, process_group=0, **options)
+        process = subprocess.Popen(args, process_group=0, **{"stdin": subprocess.DEVNULL,
+                                                             **options})
         _children.add(process)
     try:
         yield process

@@ -23,7 +23,7 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
-from planner.model.robots import search_dirs
+from planner.model.robots import resolve_uri, search_dirs
 from planner.model.urdf import load_urdf
 
 MISSING_SIDE = 0.05  # m: the box drawn for a mesh that cannot be resolved
@@ -96,22 +96,9 @@ def package_dirs(system) -> list[Path]:
     return [*search_dirs(system.package_dirs), *Path(system.urdf_path).resolve().parents]
 
 
-def resolve_mesh(uri: str, urdf_path: Path, dirs: list[Path]) -> Path | None:
-    """The file a URDF mesh filename names, or None."""
-    if uri.startswith("package://"):
-        package, _, rest = uri[len("package://"):].partition("/")
-        candidates = [d / package / rest for d in dirs]
-        candidates += [d / rest for d in dirs if d.name == package]
-    elif uri.startswith("file://"):
-        candidates = [Path(uri[len("file://"):])]
-    else:
-        candidates = [Path(urdf_path).parent / uri]
-    return next((c.resolve() for c in candidates if c.is_file()), None)
-
-
 def _loadable(path: Path, scale: str | None, loader) -> bool:
-    factors = np.array([float(s) for s in scale.split()]) if scale else np.ones(3)
     try:
+        factors = np.array([float(s) for s in scale.split()]) if scale else np.ones(3)
         mesh = loader.load(str(path), factors if factors.size == 3 else np.ones(3))
     except (RuntimeError, ValueError):
         return False
@@ -129,7 +116,7 @@ def _resolved_urdf(urdf_path: Path, dirs: list[Path], loader) -> tuple[str, set,
             if mesh is None:
                 continue
             uri = mesh.get("filename", "")
-            path = resolve_mesh(uri, urdf_path, dirs)
+            path = resolve_uri(uri, urdf_path, dirs)
             if path is not None and _loadable(path, mesh.get("scale"), loader):
                 mesh.set("filename", str(path))
                 continue

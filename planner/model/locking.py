@@ -82,6 +82,11 @@ def locked_values(urdf: pin.Model, requested: dict[str, float], mimics: dict[str
             raise InputError(f"'{name}' mimics '{rule.master}': locked at {follows:g} by its "
                              f"rule, not {requested[name]:g}; leave it out",
                              file=file, field=f"model.locked_joints.{name}")
+        lower, upper = joint_range(urdf, name)
+        if not lower - LIMIT_SLACK <= follows <= upper + LIMIT_SLACK:
+            raise InputError(f"'{name}' mimics '{rule.master}' and would be locked at "
+                             f"{follows:g}, outside its limits [{lower:g}, {upper:g}]",
+                             file=file, field=f"model.locked_joints.{rule.master}")
         values[name] = follows
     return values
 

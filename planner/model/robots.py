@@ -180,14 +180,18 @@ def search_dirs(package_dirs: list[Path] | tuple[Path, ...] = ()) -> list[Path]:
 def resolve_uri(uri: str, urdf: Path, package_dirs: list[Path] | tuple[Path, ...] = ()
                 ) -> Path | None:
     """The file a URDF's mesh ``filename`` names: ``package://PKG/PATH`` in the first search
-    directory that has it, ``file://PATH`` as is, a relative path next to the URDF; None when
-    there is no such file."""
+    directory that has it (else in the URDF's ancestor folder named PKG), ``file://PATH`` as
+    is, a relative path next to the URDF; None when there is no such file."""
     if uri.startswith("package://"):
         relative = uri.removeprefix("package://")
         for directory in search_dirs(package_dirs):
             candidate = directory / relative
             if candidate.is_file():
                 return candidate
+        package, _, rest = relative.partition("/")  # last: a URDF inside its own package
+        for directory in Path(urdf).resolve().parents:
+            if directory.name == package and (directory / rest).is_file():
+                return directory / rest
         return None
     path = Path(uri.removeprefix("file://"))
     path = path if path.is_absolute() else urdf.parent / path

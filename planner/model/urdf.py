@@ -182,8 +182,11 @@ def _locked_urdf(case: Case, path: Path, field: str) -> tuple[pin.Model, pin.Mod
         mimics = read_mimics(path)
     except ModelError as error:
         raise error.at(file=case.label, field=field) from None
-    locked = locked_values(full, case.model.locked_joints, mimics, urdf_name=path.name,
-                           file=case.label)
+    try:
+        locked = locked_values(full, case.model.locked_joints, mimics, urdf_name=path.name,
+                               file=case.label)
+    except ModelError as error:  # e.g. a cycle of mimic joints
+        raise error.at(file=case.label, field="model.locked_joints") from None
     reduced = lock_joints(full, locked)
     if reduced.njoints == 1:
         raise InputError("every movable joint is locked: nothing moves", file=case.label,

@@ -73,6 +73,15 @@ def maybe_compiled(functions: list[ca.Function], setting: bool | str, *, name: s
         if not large:
             return functions, False, None
         if codegen.background_allowed():
+            failed = [codegen.failed_path(codegen.library_path(f)) for f in functions]
+            failed = [path for path in failed if path.exists()]
+            if failed:  # not retried on every run: say why, once per build
+                if not quiet:
+                    reason = failed[0].read_text().strip().splitlines()[0][:200]
+                    print(f"planner: the background compile of {name}'s derivatives failed "
+                          f"({reason}); interpreted (remove {failed[0]} to try again)",
+                          file=sys.stderr, flush=True)
+                return functions, False, None
             if not quiet:
                 print(f"planner: compiling the per-point derivatives of {name} in the "
                       f"background (cached in {codegen.cache_dir()}); interpreted meanwhile",

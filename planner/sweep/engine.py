@@ -19,7 +19,7 @@ import time
 import warnings
 from collections.abc import Iterator
 from contextlib import contextmanager, nullcontext, suppress
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
@@ -32,6 +32,7 @@ from planner.sweep.table import (
     RowLog,
     check_resume,
     manifest,
+    read_manifest,
     read_rows,
     to_table,
     write_manifest,
@@ -71,6 +72,8 @@ class Options:
     keep_plans: bool = False
     verbose: bool = False
     reuse: bool = True  # False: build every case anew (the benchmark's contrast)
+    chains: int | None = None  # neighbour chains (default: --workers, the cores of a local
+    # cluster, a resumed sweep's own, else the scheduler's worker threads at submit)
     extra: float = 3.0
     report: bool = True  # sweep.md and figures (with an out folder)
     timing: dict | None = None  # filled with the run's times (the benchmark)
@@ -137,9 +140,11 @@ def kill_local_processes() -> None:
     interrupt's line)."""
     import psutil
 
+    group = os.getpgrp()
     for process in psutil.Process().children(recursive=True):
-        with suppress(psutil.Error):
-            process.kill()
+        with suppress(psutil.Error, OSError):
+            if os.getpgid(process.pid) == group:  # not a background compile (its own group)
+                process.kill()
 
 
 def worker_slots(client) -> int:
@@ -160,11 +165,21 @@ def chunks(jobs: list[Job], count: int) -> list[list[Job]]:
     return [chunk for chunk in out if chunk]
 
 
-def submit(client, jobs: list[Job], setup: Setup, neighbour: bool) -> dict[str, Job]:
-    """Every job as a task (chained within its chunk for ``neighbour``): {future: job}."""
+def submit(client, jobs: list[Job], setup: Setup, chains: int | None, total: int
+           ) -> dict[str, Job]:
+    """Every job as a task: {future: job}. With ``chains`` (``neighbour``), chained within
+    contiguous chunks of the whole sweep (``total`` cases; the chunks do not depend on which
+    cases are done, so a resumed sweep keeps its chains; its first remaining case of a chunk
+    starts from the case's own warm start)."""
     shared = client.scatter(setup, broadcast=True, hash=False)
     nonce = secrets.token_hex(4)
-    groups = chunks(jobs, worker_slots(client)) if neighbour else [[job] for job in jobs]
+    if chains:
+        which = {job.case_id: job for job in jobs}
+        groups = [[which[i] for i in chunk if i in which]
+                  for chunk in chunks(list(range(total)), chains)]
+    else:
+        groups = [[job] for job in jobs]
+    neighbour = bool(chains)
     futures = {}
     for group in groups:
         previous = None
@@ -234,16 +249,21 @@ def run_sweep(sweep: Sweep, options: Options):
     urdf = urdf_sha256(sweep)
     identity = manifest(sweep, urdf)
     rows: list[dict[str, Any]] = []
+    chains = options.workers or (None if options.scheduler else cores())
     if out is not None:
         check_resume(out, identity, resume=options.resume)
         out.mkdir(parents=True, exist_ok=True)
         rows = [row for row in read_rows(out / ROWS) if row["case_id"] < len(sweep.cases)]
-        write_manifest(out, identity)
+        if options.resume:
+            chains = read_manifest(out).get("chains", chains)
+        write_manifest(out, {**identity, "chains": chains})
+    options = replace(options, chains=chains)
     done = {row["case_id"] for row in rows}
     jobs = [Job(i, values, sweep.structures[i]) for i, values in enumerate(sweep.cases)
             if i not in done]
     if jobs:
-        setup = Setup(token=sweep.sweep_sha256, label=sweep.label,
+        setup = Setup(token=f"{sweep.sweep_sha256}:{sweep.case_sha256}:{urdf}",
+                      label=sweep.label,
                       case_path=str(sweep.case_path.resolve()), base=sweep.base,
                       coordinates=sweep.coordinates, extra=options.extra, reuse=options.reuse,
                       plans_dir=str((out / "plans").resolve())
@@ -276,7 +296,12 @@ def execute(sweep: Sweep, jobs: list[Job], setup: Setup, options: Options
         with dask_client(options.workers, options.scheduler, options.verbose) as client, \
                 on_interrupt(progress.clear):
             timing["submitted"] = time.perf_counter()
-            futures = submit(client, jobs, setup, sweep.warm_start == "neighbour")
+            chains = None
+            if sweep.warm_start == "neighbour":
+                chains = options.chains or worker_slots(client)
+                if out is not None and not options.chains:
+                    write_manifest(out, {**read_manifest(out), "chains": chains})
+            futures = submit(client, jobs, setup, chains, total)
             finished = as_completed(list(futures))
             while True:
                 with activity(f"sweeping: {before + len(rows)} of {total} cases{where} "
@@ -315,12 +340,15 @@ def _outcome(future, job: Job) -> Outcome:
 
 
 def urdf_sha256(sweep: Sweep) -> str | None:
+    """The sha256 of the case's URDF (``model.urdf`` or the robot's by ``model.robot``)."""
     import hashlib
 
     from planner.case import case_from_dict
+    from planner.model.urdf import urdf_source
 
     case = case_from_dict(dict(sweep.base), source=sweep.case_path)
     try:
-        return hashlib.sha256(case.urdf_path.read_bytes()).hexdigest()
-    except OSError:
+        path, _ = urdf_source(case)
+        return hashlib.sha256(path.read_bytes()).hexdigest()
+    except (OSError, InputError):
         return None

@@ -204,7 +204,8 @@ def sweep_from_python(case: Case | str | Path, vary: dict[str, Any], mode: Any =
             raise InputError("a sweep needs a case read from a file (its URDF path is relative "
                              "to it)", file=label, field="case")
         base = to_jsonable(case.model_dump(mode="python", exclude_none=True))
-        base["model"]["urdf"] = str(case.urdf_path)
+        if case.model.urdf is not None:  # a robot by name (model.robot) has none
+            base["model"]["urdf"] = str(case.urdf_path)
         base["name"] = case.name
         return make_sweep(case.source, spec.vary, mode, spec.warm_start, label=label,
                           identity=identity.encode(), coordinates=coordinates, base=base)

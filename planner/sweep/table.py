@@ -133,5 +133,13 @@ def check_resume(out: Path, expected: dict[str, Any], *, resume: bool) -> None:
                              "start a new --out", file=str(path), field=key)
 
 
+def read_manifest(out: Path) -> dict[str, Any]:
+    """The folder's manifest ({} when it has none or it cannot be read)."""
+    try:
+        return json.loads((out / MANIFEST).read_text())
+    except (OSError, json.JSONDecodeError):
+        return {}
+
+
 def write_manifest(out: Path, content: dict[str, Any]) -> None:
     write_text(out / MANIFEST, dumps(content) + "\n")

@@ -261,6 +261,17 @@ def test_the_geometry_reads_a_urdf_whatever_its_joint_limits(tmp_path):
     assert len(geometry.geometryObjects) == ARM_VISUALS and not boxes and not warnings
 
 
+def test_a_mesh_with_a_malformed_scale_is_a_box(tmp_path):
+    copy = tmp_path / "mesh_arm"
+    shutil.copytree(ARM_DIR, copy)
+    urdf = copy / "urdf/mesh_arm.urdf"
+    urdf.write_text(urdf.read_text().replace('scale="1 1.5 2"', 'scale="1 one-and-a-half 2"'))
+    model = pin.buildModelFromUrdf(str(ARM_URDF))
+    geometry, boxes, warnings = load_visuals(urdf, model, [copy.parent])
+    assert len(geometry.geometryObjects) == ARM_VISUALS and len(boxes) == 1
+    assert len(warnings) == 1 and "wedge.stl: unreadable" in warnings[0]
+
+
 def test_animate_options_are_checked(tmp_path):
     solution = write_motion(arm_case(), tmp_path, np.zeros(6), [0.5, 0.5, 0.5])
     assert main(["animate", str(solution), "--html", "--fps", "0"]) == 2

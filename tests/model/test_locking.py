@@ -191,3 +191,19 @@ def test_a_link_and_a_joint_sharing_a_name(tmp_path):
     assert all(p < i for i, p in enumerate(parents) if i)
     full = _full_model(resolve_robot("z1").urdf, system.base_dofs)
     assert _compare_with_held_joints(system, full, system.locked, 3) < 1e-12
+
+
+def test_a_mimic_locked_outside_its_own_limits_is_refused(tmp_path, capsys):
+    """j3 = -2 j2 + 0.1: j2 locked at 0.8 puts j3 at -1.5, outside j3's limits made [-1, 1]."""
+    text = (DATA / "mimic_3r.urdf").read_text().replace(
+        '<limit lower="-2.5" upper="2.5"', '<limit lower="-1" upper="1"')
+    urdf = tmp_path / "mimic_3r.urdf"
+    urdf.write_text(text)
+    path = tmp_path / "case.yaml"
+    path.write_text(yaml.safe_dump({"model": {"urdf": str(urdf), "locked_joints": {"j2": 0.8},
+                                              "end_effector": "tool"}}))
+    assert main(["validate", str(path)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1, err
+    assert err.startswith(f"planner: error: {path}: model.locked_joints.j2: "), err
+    assert "'j3' mimics 'j2' and would be locked at -1.5, outside its limits [-1, 1]" in err

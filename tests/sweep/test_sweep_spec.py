@@ -161,3 +161,25 @@ def test_bench_sweep_accounts_for_the_workers_time(capsys):
     assert len(family(1000).cases) == 1000 and len(family(40).cases) == 40
     assert main(["bench", "sweep", "--cases", "3"]) == 2
     assert capsys.readouterr().err == "planner: error: --cases: must be at least 4\n"
+
+
+def test_a_sweep_of_a_robot_by_name(tmp_path):
+    """``model.robot`` cases sweep like any other: from a file and from a Case; the manifest's
+    URDF sha256 is the robot's URDF's."""
+    import hashlib
+
+    from planner.model.robots import installed_package, resolve_robot
+    from planner.sweep.engine import urdf_sha256
+    from planner.sweep.spec import sweep_from_python
+
+    if installed_package() is None:
+        pytest.skip("example-robot-data is not installed")  # make test installs it
+    case_path = PROBLEMS / "real/kinova_free_floating.yaml"
+    path = tmp_path / "robot.yaml"
+    path.write_text(yaml.safe_dump({"case": str(case_path),
+                                    "vary": {"task.duration": [5.0, 6.0]}}))
+    from_file = load_sweep(path)
+    from_case = sweep_from_python(load_case(case_path), {"task.duration": [5.0, 6.0]})
+    assert len(from_file.cases) == len(from_case.cases) == 2
+    expected = hashlib.sha256(resolve_robot("kinova").urdf.read_bytes()).hexdigest()
+    assert urdf_sha256(from_file) == urdf_sha256(from_case) == expected
