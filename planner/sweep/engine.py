@@ -11,6 +11,7 @@ Rows come back as each task finishes and are appended to ``rows.jsonl`` at once;
 
 from __future__ import annotations
 
+import asyncio
 import logging
 import os
 import secrets
@@ -27,10 +28,12 @@ from planner.errors import InputError
 from planner.interrupts import activity, on_interrupt, write_text
 from planner.sweep.spec import Sweep
 from planner.sweep.table import (
+    CLUSTER_FAILURE,
     PARQUET,
     ROWS,
     RowLog,
     check_resume,
+    lost,
     manifest,
     read_manifest,
     read_rows,
@@ -253,7 +256,8 @@ def run_sweep(sweep: Sweep, options: Options):
     if out is not None:
         check_resume(out, identity, resume=options.resume)
         out.mkdir(parents=True, exist_ok=True)
-        rows = [row for row in read_rows(out / ROWS) if row["case_id"] < len(sweep.cases)]
+        rows = [row for row in read_rows(out / ROWS)
+                if row["case_id"] < len(sweep.cases) and not (options.resume and lost(row))]
         if options.resume:
             chains = read_manifest(out).get("chains", chains)
         write_manifest(out, {**identity, "chains": chains})
@@ -332,9 +336,9 @@ def _outcome(future, job: Job) -> Outcome:
     """A task's outcome; a task that Dask itself lost (its worker died) as a failed row."""
     try:
         return future.result()
-    except Exception as error:
+    except (Exception, asyncio.CancelledError) as error:  # CancelledError: a BaseException
         return Outcome(row={"case_id": job.case_id, **job.values, **failed_row(
-            f"the task failed on the cluster: {type(error).__name__}: {error}")})
+            f"{CLUSTER_FAILURE}: {type(error).__name__}: {error}")})
     finally:
         future.release()
 

@@ -62,9 +62,18 @@ def write_parquet(table: pa.Table, path: Path) -> Path:
     return path
 
 
+CLUSTER_FAILURE = "the task failed on the cluster"  # a row's error when Dask lost the task
+
+
+def lost(row: dict[str, Any]) -> bool:
+    """A row of a task the cluster lost (its worker died, ...): ``--resume`` runs it again."""
+    return str(row.get("error") or "").startswith(CLUSTER_FAILURE)
+
+
 def read_rows(path: Path) -> list[dict[str, Any]]:
-    """The finished rows of a ``rows.jsonl`` (the first row of each case_id; a half line that a
-    kill left at the end dropped, and cut from the file so that appending starts afresh)."""
+    """The finished rows of a ``rows.jsonl`` (the first row of each case_id, or its last if
+    the cluster lost the earlier tasks; a half line that a kill left at the end dropped, and
+    cut from the file so that appending starts afresh)."""
     if not path.is_file():
         return []
     data = path.read_bytes()
@@ -81,7 +90,8 @@ def read_rows(path: Path) -> list[dict[str, Any]]:
             case_id = int(row["case_id"])
         except (ValueError, KeyError, TypeError):
             raise InputError(f"line {number} is not a row of a sweep", file=str(path)) from None
-        rows.setdefault(case_id, row)
+        if case_id not in rows or lost(rows[case_id]):
+            rows[case_id] = row
     return list(rows.values())
 
 

@@ -183,3 +183,20 @@ def test_a_sweep_of_a_robot_by_name(tmp_path):
     assert len(from_file.cases) == len(from_case.cases) == 2
     expected = hashlib.sha256(resolve_robot("kinova").urdf.read_bytes()).hexdigest()
     assert urdf_sha256(from_file) == urdf_sha256(from_case) == expected
+
+
+def test_rows_of_tasks_the_cluster_lost_are_run_again_on_resume(tmp_path):
+    import json
+
+    from planner.sweep.table import CLUSTER_FAILURE, lost, read_rows
+
+    rows = [{"case_id": 0, "status": "optimal"},
+            {"case_id": 1, "status": "error", "error": f"{CLUSTER_FAILURE}: KilledWorker: x"},
+            {"case_id": 0, "status": "error", "error": "a later duplicate"},
+            {"case_id": 1, "status": "optimal"}]
+    path = tmp_path / "rows.jsonl"
+    path.write_text("".join(json.dumps(row) + "\n" for row in rows))
+    read = {row["case_id"]: row for row in read_rows(path)}
+    assert read[0]["status"] == "optimal"  # the first finished row stays
+    assert read[1]["status"] == "optimal"  # a lost task's row gives way to its re-run
+    assert lost(rows[1]) and not lost(rows[0]) and not lost(rows[2])
