@@ -26,8 +26,6 @@ def test_every_plannable_case_has_a_golden_record():
     recorded = {json.loads(path.read_text())["case"] for path in GOLDEN}
     cases = set()
     for path in case_files(ROOT / "problems"):
-        if path.parent.name == "real":  # not recorded: tens of seconds each (tests/golden)
-            continue
         case = planner.load_case(path)
         if case.task is not None and case.task.goal is not None \
                 and not case.model.secondary_joints:
@@ -57,6 +55,8 @@ def test_case_solves_as_recorded(path):
     long_reach_6r's wrist do so at 93 of 100)."""
     record = json.loads(path.read_text())
     plan = planner.solve(planner.load_case(ROOT / record["case"]), quiet=True)
+    assert plan.system.urdf_sha256 == record.get("urdf_sha256", plan.system.urdf_sha256), \
+        "the URDF changed since the record (an example-robot-data release?): regenerate it"
     assert plan.verified and not plan.failed_checks, plan.failed_checks
     for kind in ("position", "velocity", "torque"):
         assert plan.verification[f"limit.{kind}"].value <= 0.01

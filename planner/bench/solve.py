@@ -198,7 +198,8 @@ def run(out_dir: str | Path = "results", quick: bool = False, root: Path | None 
         print(f"{rel}: first solve ...", flush=True)
         entry = {"first": first_solve(path)}
         print(f"{rel}: the gate ...", flush=True)
-        entry["gate"], plan = plans[path] = gate_report(path)
+        entry["gate"], plan = gate_report(path)
+        plans[path] = plan
         print(f"{rel}: repeat solves ...", flush=True)
         entry.update(repeat_solves(path, repeats=repeats, mesh=plan.transcription.mesh))
         results["cases"][rel] = entry
@@ -264,7 +265,9 @@ def markdown(results: dict, quick: bool) -> str:
         "",
         "**first** = a fresh process with an empty compile cache, from the case file to the "
         "verified plan, everything included (imports, symbolic functions, mesh refinements, "
-        "compile where the case's `solver.compile` asks for it, warm start, IPOPT, replay). "
+        "a C compile where the case's `solver.compile` asks for it before the solve, marked "
+        "(compile); `auto` compiles in the background, next section), warm start, IPOPT, "
+        "replay). "
         "**repeat** = the same built NLP on the verified mesh (N) with a fresh default warm "
         "start (median; warm start + IPOPT; the "
         "reactionless path it starts from is computed once per problem, in the first repeat; "
@@ -291,7 +294,9 @@ def _solve_rows(results: dict) -> list[str]:
     for name, c in results["cases"].items():
         default = c["warm_starts"]["reactionless"]
         first = c["first"]
-        first_cell = f"{first['wall_s']:.2f}" + (" (compile)" if first.get("compiled") else "")
+        compiled_first = first.get("phases", {}).get("compiling C code", 0.0) > 0.0 \
+            if "phases" in first else first.get("compiled")
+        first_cell = f"{first['wall_s']:.2f}" + (" (compile)" if compiled_first else "")
         if "error" in first:
             first_cell = f"error: {first['error']}"
         lines.append(
@@ -432,6 +437,10 @@ def _sweep_section(results: dict) -> list[str]:
     return lines
 
 
+REAL_ARMS_ON_SPATIAL_BASES = ("problems/real/panda_spacecraft.yaml",
+                              "problems/real/kinova_free_floating.yaml")
+
+
 def _targets(results: dict) -> str:
     cases = results["cases"]
     out = ["## Targets (issue: planner)", ""]
@@ -445,8 +454,16 @@ def _targets(results: dict) -> str:
     if sp:
         d = sp["warm_starts"]["reactionless"]
         out.append(f"- spatial 7-DOF on a 6-DOF free base, {sp['intervals']} intervals: repeat "
-                   f"{d['repeat_s']:.2f} s, first {sp['first']['wall_s']:.2f} s including the "
-                   f"one-time compile of its per-point derivatives (target < 5 s).")
+                   f"{d['repeat_s']:.2f} s, first {sp['first']['wall_s']:.2f} s, its "
+                   "per-point derivatives interpreted while they compile in the background "
+                   "(target < 5 s).")
+    for name in REAL_ARMS_ON_SPATIAL_BASES:
+        c = cases.get(name)
+        if c:
+            first = c["first"]["wall_s"]
+            out.append(f"- {name} (a real arm on a 6-DOF base), the default grid and the full "
+                       f"gate: first solve {first:.2f} s on {c['first'].get('refinements', 0) + 1}"
+                       f" grid(s) (target < 3 s: {'met' if first < 3.0 else 'missed'}).")
     for name, c in cases.items():
         w = c["warm_starts"]
         if w["reactionless"].get("reactionless_reached"):

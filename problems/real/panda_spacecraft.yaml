@@ -16,10 +16,10 @@ model:
       mount: {xyz: [0.5, 0.0, 0.7], rpy: [0.0, 0.0, 0.0]}   # the Panda's base on the top face
   end_effector: panda_hand_tcp
 task:
-  duration: 4.0
+  duration: 6.0
   start: [0.0, -0.785398, 0.0, -2.356194, 0.0, 1.570796, 0.785398]   # the package's "default"
   goal: [0.8, -0.3, 0.3, -1.8, 0.2, 1.9, 0.5]
 objective:
-  base_attitude: 1.0e+6                                                     # attitude change at T
-  base_motion: {base_yaw: 1.0e+3, base_pitch: 1.0e+3, base_roll: 1.0e+3}    # and on the way
+  base_attitude: 1.0e+4                                                     # attitude change at T
+  base_motion: {base_yaw: 100.0, base_pitch: 100.0, base_roll: 100.0}       # and on the way
   effort: 1.0e-2

@@ -24,8 +24,6 @@ def plannable_cases() -> list[Path]:
 
     out = []
     for path in case_files(ROOT / "problems"):
-        if path.parent.name == "real":  # the real robots: a compile and a 13-DOF solve each,
-            continue                    # too slow for every test run (planner bench solve has them)
         case = planner.load_case(path)
         if case.task is not None and case.task.goal is not None \
                 and not case.model.secondary_joints:
@@ -40,7 +38,7 @@ def golden(path: Path) -> dict:
     return {"case": path.relative_to(ROOT).as_posix(), "status": plan.status,
             "iterations": plan.iterations, "objective": plan.objective,
             "q": plan.knots("q").tolist(), "p": plan.knots("p").tolist(),
-            "tau": plan.tau.tolist()}
+            "tau": plan.tau.tolist(), "urdf_sha256": plan.system.urdf_sha256}
 
 
 def name(path: Path) -> str:
