@@ -44,6 +44,20 @@ def test_results_tables_are_rows_of_the_results_files():
         assert row in cited, row
 
 
+def test_the_real_robot_and_sweep_tables_are_rows_of_the_results_files():
+    """The real robots' solve times (BENCHMARKS.md) and the sweep rates (SWEEPS.md)."""
+    benchmarks = set((RESULTS / "BENCHMARKS.md").read_text().splitlines())
+    real = _rows(README[README.index("### Real robots"):README.index("## Symbolic dynamics")])
+    assert len(real) >= 8
+    for row in real:
+        assert row in benchmarks, row
+    sweeps = set((RESULTS / "SWEEPS.md").read_text().splitlines())
+    rows = _rows(_section(README, "Sweeps"))
+    assert len(rows) >= 2
+    for row in rows:
+        assert row in sweeps, row
+
+
 def test_the_worked_example_is_an_excerpt_of_the_comparison():
     example = README[README.index("planner compare problems/flexible_base/flexible_2r.yaml "
                                   "--animate"):]

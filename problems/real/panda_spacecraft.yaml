@@ -16,7 +16,7 @@ model:
       mount: {xyz: [0.5, 0.0, 0.7], rpy: [0.0, 0.0, 0.0]}   # the Panda's base on the top face
   end_effector: panda_hand_tcp
 task:
-  duration: 6.0
+  duration: 4.0
   start: [0.0, -0.785398, 0.0, -2.356194, 0.0, 1.570796, 0.785398]   # the package's "default"
   goal: [0.8, -0.3, 0.3, -1.8, 0.2, 1.9, 0.5]
 objective:
