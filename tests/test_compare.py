@@ -65,10 +65,10 @@ def _distance_to_polyline(points, polyline):
 
 def test_optimized_plan_reproduces_the_reactionless_path(reactionless_comparison):
     """With base_reaction (the moment about the base), the optimized joint path lies on the
-    one-dimensional reaction null space curve: within 4.6e-8 rad of the law's path (measured,
-    against 2000 chords of it, whose own error is < 3e-9; the old bound, 1e-2 of the length,
-    was 1.5e-2 rad), and both leave the replayed base reaction several orders of magnitude
-    below the quintic baseline's."""
+    one-dimensional reaction null space curve: within 4.6e-8 rad of the law's path (its
+    reference integration; measured, against 2000 chords of it, whose own error is < 3e-9;
+    the old bound, 1e-2 of the length, was 1.5e-2 rad), and both leave the replayed base
+    reaction several orders of magnitude below the quintic baseline's."""
     c = reactionless_comparison
     law = c.motions["reactionless"]
     assert law.info["law"]["reached"] and law.info["reached"]
@@ -76,7 +76,7 @@ def test_optimized_plan_reproduces_the_reactionless_path(reactionless_comparison
     assert law.info["note"].startswith("reaches the goal")
     problem = c.plan.problem
     path = reactionless_path(problem.system, problem.q_start, problem.q_goal, problem.p_start,
-                             c.plan.duration).path
+                             c.plan.duration, integrator="dopri5").path  # the reference
     curve = path(np.linspace(0.0, c.plan.duration, 2001))[0]
     plan_q = c.motions["optimized"].replay.fine["q"]
     assert _distance_to_polyline(plan_q, curve).max() < 2e-7

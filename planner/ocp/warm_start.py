@@ -17,10 +17,11 @@ from __future__ import annotations
 import time
 from typing import Any
 
+import casadi as ca
 import numpy as np
 
-from planner.integrate import dopri5
 from planner.model.numeric import NumericDynamics, static_equilibrium
+from planner.model.system import PerSystem
 from planner.ocp.points import PointFunctions
 from planner.ocp.problem import PlanningProblem, goal_configuration
 from planner.ocp.transcription import Transcription
@@ -28,6 +29,7 @@ from planner.theory.reactionless import JointPath, reactionless_path
 from planner.trajectory import Trajectory
 
 KINDS = ("reactionless", "linear", "none")
+PATH_SAMPLES = 100  # the warm start's reactionless path: spline knots along it
 
 
 def warm_start(problem: PlanningProblem, transcription: Transcription, spec, q_goal=None,
@@ -47,7 +49,8 @@ def warm_start(problem: PlanningProblem, transcription: Transcription, spec, q_g
              (problem.q_start, q_goal, problem.p_start, problem.pd_start)))
     if key not in cache:
         law = reactionless_path(problem.system, problem.q_start, q_goal, problem.p_start, T,
-                                null_space=spec.null_space, gain=spec.gain)
+                                null_space=spec.null_space, gain=spec.gain,
+                                integrator="cvodes", samples=PATH_SAMPLES)
         cache[key] = (law, passive_motion(problem, law.path, T))
     law, passive = cache[key]
     info.update({"gain": spec.gain, **law.describe()})
@@ -69,21 +72,98 @@ def linear_guess(problem: PlanningProblem, transcription: Transcription, q_goal,
     return point_values(problem, transcription, times, p, q, pd, qd, np.zeros_like(p), qdd)
 
 
+ROLLOUT_STEPS = 100  # RK4 steps over T at the least
+ROLLOUT_PHASE = 0.25  # rad of the fastest passive oscillation per step at the most
+
+
+class PassiveRollout(PerSystem):
+    """The passive rows of (1) integrated under a given active motion by fixed-step RK4, one
+    CasADi fold over the steps (``mapaccum``): the warm start's passive motion."""
+
+    def __init__(self, system) -> None:
+        self.system = system
+        m, n = system.m, system.n
+        pf = PointFunctions.of(system)
+        y, h = ca.SX.sym("y", 2 * m), ca.SX.sym("h")
+        ends = [ca.SX.sym(name, 3 * n) for name in ("a0", "am", "a1")]
+
+        def rate(y, a):  # a = [q; qd; qdd]
+            z = ca.vertcat(y[:m], a[:n], y[m:], a[n:2 * n], ca.SX.zeros(m), a[2 * n:])
+            return ca.vertcat(y[m:], pf.passive_acceleration(z))
+
+        k1 = rate(y, ends[0])
+        k2 = rate(y + 0.5 * h * k1, ends[1])
+        k3 = rate(y + 0.5 * h * k2, ends[1])
+        k4 = rate(y + h * k3, ends[2])
+        self.step = ca.Function("rk4", [y, *ends, h], [y + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)])
+        self._folds: dict[int, ca.Function] = {}
+
+    def steps(self, y0: np.ndarray, q0: np.ndarray, T: float) -> int:
+        """RK4 steps over T: ``ROLLOUT_STEPS``, or more where the passive coordinates' fastest
+        free oscillation at the start (stiffness only) would turn more than
+        ``ROLLOUT_PHASE`` per step."""
+        system, m = self.system, self.system.m
+        if not np.any(system.stiffness):
+            return ROLLOUT_STEPS
+        M = NumericDynamics(system).mass_matrix(system.full_configuration(y0[:m], q0))
+        H_p = M[np.ix_(system.passive_index, system.passive_index)]
+        omega = float(np.sqrt(max(0.0, *np.real(np.linalg.eigvals(
+            np.linalg.solve(H_p, system.stiffness))))))
+        return max(ROLLOUT_STEPS, int(np.ceil(T * omega / ROLLOUT_PHASE)))
+
+    def __call__(self, y0: np.ndarray, path, T: float) -> np.ndarray:
+        """y = [p; p'] at ``steps(T) + 1`` equally spaced times over [0, T] (rows)."""
+        S = self.steps(y0, path(np.zeros(1))[0][0], T)
+        if S not in self._folds:
+            self._folds[S] = self.step.mapaccum("rollout", S)
+        t = np.linspace(0.0, T, S + 1)
+        nodes = np.concatenate([t, 0.5 * (t[:-1] + t[1:])])
+        active = np.hstack(path(nodes)).T  # [q; qd; qdd] columns
+        Y = self._folds[S](y0, active[:, :S], active[:, S + 1:], active[:, 1:S + 1],
+                           np.full((1, S), T / S))
+        return np.vstack([y0, np.array(Y).T])
+
+
 def passive_motion(problem: PlanningProblem, path: JointPath, T: float):
     """The passive states [p, p'] that the passive dynamics produce under an active path, from
-    the passive start, as a function of time (held at the start where the integration fails)."""
+    the passive start, as a function of time (``PassiveRollout``, interpolated by cubic
+    Hermite pieces; held at the start where the integration fails)."""
+    system = problem.system
     y0 = np.concatenate([problem.p_start, problem.pd_start])
 
     def held(t):
         return np.tile(y0, (len(np.atleast_1d(t)), 1))
 
-    if not problem.system.m:
+    if not system.m:
         return held
-    rhs = NumericDynamics(problem.system).passive_ode(path.at)
-    try:  # a guess, not a replay: loose tolerances
-        return dopri5(rhs, 0.0, y0, T, rtol=1e-5, atol=1e-8)
-    except RuntimeError:
+    rollout = PassiveRollout.of(system)
+    y = rollout(y0, path, T)
+    if not np.all(np.isfinite(y)):
         return held
+    t = np.linspace(0.0, T, len(y))
+    q, qd, qdd = path(t)
+    m = system.m
+    pf = PointFunctions.of(system)
+    pdd = np.array(pf.mapped(pf.passive_acceleration, len(t))(
+        point_columns(y[:, :m], q, y[:, m:], qd, np.zeros((len(t), m)), qdd))).T
+    return HermiteCurve(t, y, np.hstack([y[:, m:], pdd]))
+
+
+class HermiteCurve:
+    """A C1 curve through values y_i with slopes d_i at increasing times t_i (rows)."""
+
+    def __init__(self, t: np.ndarray, y: np.ndarray, d: np.ndarray) -> None:
+        self.t, self.y, self.d = t, y, d
+
+    def __call__(self, times) -> np.ndarray:
+        times = np.atleast_1d(np.asarray(times, dtype=float))
+        i = np.clip(np.searchsorted(self.t, times, side="right") - 1, 0, len(self.t) - 2)
+        h = (self.t[i + 1] - self.t[i])[:, None]
+        s = (times[:, None] - self.t[i][:, None]) / h
+        h00, h10 = 2 * s**3 - 3 * s**2 + 1, s**3 - 2 * s**2 + s
+        h01, h11 = -2 * s**3 + 3 * s**2, s**3 - s**2
+        return (h00 * self.y[i] + h10 * h * self.d[i] + h01 * self.y[i + 1]
+                + h11 * h * self.d[i + 1])
 
 
 def fill_passive(problem: PlanningProblem, transcription: Transcription, path: JointPath,

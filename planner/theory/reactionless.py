@@ -11,10 +11,12 @@ the law stalled, then moves straight; the time is split in proportion to the squ
 the two lengths, which equalizes their peak accelerations), and how far the reactionless part
 got is reported (``planner compare`` chooses the split itself, within the limits). A goal is
 *reactionlessly reachable* when the law ends within ``REACH_TOLERANCE`` of it (2-norm; the rest
-is snapped). The law is integrated at ``LAW_RTOL`` wherever it runs (the warm start and
-``planner compare``), so both see the same path and the same verdict. ``REACH_TOLERANCE`` is
-above the law's error: its integration error at ``LAW_RTOL`` is at most 6e-11 rad over
-problems/ (against rtol 1e-13), and on ``planar_3r_reactionless``, whose goal a constant xi
+is snapped). The warm start and ``planner compare`` run the same law (``ReactionlessFlow``: CVODES
+over a CasADi right-hand side, at ``FLOW_RTOL``), so both see the same end and the same verdict;
+``integrator="dopri5"`` is the reference it is tested against (numpy SVD projector, at
+``LAW_RTOL``). ``REACH_TOLERANCE`` is above the law's error: the reference's integration error at
+``LAW_RTOL`` is at most 6e-11 rad over problems/ (against rtol 1e-13), the flow's end is within
+1.1e-7 rad of the reference's there; and on ``planar_3r_reactionless``, whose goal a constant xi
 reaches along the attitude-only null space, this steering law stops 1.12e-6 rad away at every
 rtol from 1e-8 to 1e-12: the nonholonomic constraint, not the integration (its distance from
 the goal lies along the constrained direction).
@@ -23,14 +25,16 @@ the goal lies along the constrained direction).
 from __future__ import annotations
 
 from dataclasses import dataclass, replace
+from functools import cache
 
 import numpy as np
 
 from planner.integrate import CubicSpline, dopri5
 from planner.model.numeric import NumericDynamics
+from planner.model.system import PerSystem
 from planner.theory import formulation as fm
 
-LAW_RTOL = 1e-10  # the law's integration tolerance, wherever it runs (warm start, compare)
+LAW_RTOL = 1e-10  # the reference integration's tolerance (``integrator="dopri5"``)
 REACH_TOLERANCE = 1e-5  # rad: see the module docstring
 
 
@@ -55,6 +59,15 @@ class JointPath:
     @property
     def length(self) -> float:
         return float(self._length[-1])
+
+    def retimed(self, duration: float) -> JointPath:
+        """The same path over another duration (the spline is not fitted again)."""
+        if duration == self.duration:
+            return self
+        out = object.__new__(JointPath)
+        out.__dict__.update(self.__dict__)
+        object.__setattr__(out, "duration", float(duration))
+        return out
 
     def at(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """q, q', q'' at one time (the fast path an integrator's right-hand side calls)."""
@@ -146,7 +159,14 @@ class ReactionlessPath:
     @property
     def law_length(self) -> float:
         """Length of the law's part (0 when it stalled at the start)."""
-        return 0.0 if self.samples is None else JointPath(self.samples, 1.0).length
+        return 0.0 if self.samples is None else self._law_path(1.0).length
+
+    def _law_path(self, duration: float) -> JointPath:
+        """The law's part over ``duration``, its spline fitted once (``path`` holds it)."""
+        fitted = self.path.parts[0] if isinstance(self.path, PathSequence) else self.path
+        own = fitted if np.array_equal(fitted.samples, self.samples) else \
+            JointPath(self.samples, duration)
+        return own.retimed(duration)
 
     @property
     def default_share(self) -> float:
@@ -163,7 +183,7 @@ class ReactionlessPath:
         T = self.path.duration
         if self.law_length < 1e-9:
             return straight_path(self.samples[0], self.goal, T)
-        return PathSequence((JointPath(self.samples, T * share),
+        return PathSequence((self._law_path(T * share),
                              straight_path(self.end, self.goal, T * (1.0 - share))))
 
 
@@ -171,37 +191,139 @@ def default_null_space(system) -> str:
     return "attitude" if system.attitude_null_space_defined else "full"
 
 
-def null_space_projector(system, dyn: NumericDynamics, p: np.ndarray, q: np.ndarray,
-                         kind: str) -> np.ndarray:
-    """E - A^+ A with A = H_pq (full) or the attitude rows of H_p^-1 H_pq (attitude)."""
+def coupling(system, dyn: NumericDynamics, p: np.ndarray, q: np.ndarray, kind: str
+             ) -> np.ndarray:
+    """A = H_pq (full) or the attitude rows of H_p^-1 H_pq (attitude): the law moves in its
+    null space."""
     x = system.full_configuration(p, q)
     M = dyn.mass_matrix(x)
     P, Q = system.passive_index, system.active_index
     H_p, H_pq = M[np.ix_(P, P)], M[np.ix_(P, Q)]
-    A = fm.attitude_coupling(system, H_p, H_pq) if kind == "attitude" else H_pq
+    return fm.attitude_coupling(system, H_p, H_pq) if kind == "attitude" else H_pq
+
+
+def null_space_projector(system, dyn: NumericDynamics, p: np.ndarray, q: np.ndarray,
+                         kind: str) -> np.ndarray:
+    """E - A^+ A with A = ``coupling``."""
+    A = coupling(system, dyn, p, q, kind)
     return fm.null_space(A).projector
+
+
+HORIZON = 40.0  # gain x pseudo-time: the null-space component converges like exp(-gain s),
+# 40 / gain reaches 1e-17 relative
+FLOW_RTOL = 1e-7  # the law's tolerance (``integrator="cvodes"``: the warm start, compare)
+FLOW_GRID = 400  # its output points in pseudo-time (cubed spacing), resampled by arc length
+DAMPING = 1e-14  # the compiled projector's damping, relative to |A|^2 (RANK_RTOL^2 below it)
+
+
+class ReactionlessFlow(PerSystem):
+    """The law (30) of one system as a CasADi integrator (CVODES over an SX right-hand side):
+    what the warm start runs, ~100x cheaper than ``dopri5`` over numpy SVDs. The projector is
+    the damped E - A^T (A A^T + d I)^-1 A, d = DAMPING |A|_F^2, equal to the SVD's E - A^+ A
+    to d / sigma_min^2 where A has full row rank; where A is rank-deficient it removes only
+    the directions the SVD (``RANK_RTOL``) keeps, up to the damping's smoothing."""
+
+    def __init__(self, system) -> None:
+        self.system = system
+        self._integrators: dict = {}
+        self._rates: dict = {}
+
+    def integrator(self, kind: str):
+        """(x0 = q_start, p = [p_start; q_goal]) -> xf: q at ``flow_grid()``, one column each."""
+        if kind not in self._integrators:
+            import casadi as ca  # here: the numeric theory layer loads without CasADi
+
+            from planner.model.symbolic import EquationsOfMotion
+            system, eq = self.system, EquationsOfMotion.of(self.system)
+            m, n = system.m, system.n
+            q, p_start, q_goal = ca.SX.sym("q", n), ca.SX.sym("p0", m), ca.SX.sym("qg", n)
+            H_p, H_pq, _ = eq.mass_matrix(p_start, q)
+            if kind == "attitude":
+                rows = [system.passive_position(f"base_{d}") for d in system.base_rotation_dofs]
+                A = ca.solve(H_p, H_pq)[rows, :]
+            else:
+                A = H_pq
+            AAt = ca.mtimes(A, A.T)
+            damped = AAt + DAMPING * ca.trace(AAt) * ca.SX.eye(A.shape[0])
+            step = q_goal - q
+            rate = step - ca.mtimes(A.T, ca.solve(damped, ca.mtimes(A, step)))
+            self._rates[kind] = ca.Function("rate", [q, ca.vertcat(p_start, q_goal)], [rate])
+            self._integrators[kind] = ca.integrator(
+                f"reactionless_{kind}", "cvodes",
+                {"x": q, "p": ca.vertcat(p_start, q_goal), "ode": rate}, 0.0,
+                flow_grid().tolist(), {"reltol": FLOW_RTOL, "abstol": 1e-3 * FLOW_RTOL,
+                 "linear_multistep_method": "adams", "nonlinear_solver_iteration": "functional",
+                 "max_num_steps": 100_000})
+        return self._integrators[kind]
+
+    def rates(self, kind: str):
+        """(q, [p_start; q_goal]) -> the law's rate at q (columns: one each)."""
+        self.integrator(kind)
+        return self._rates[kind]
+
+
+@cache
+def flow_grid() -> np.ndarray:
+    return HORIZON * np.linspace(0.0, 1.0, FLOW_GRID) ** 3
+
+
+def _by_arc_length(sigma: np.ndarray, points: np.ndarray, rates, count: int) -> np.ndarray:
+    """``count`` points of a curve at (nearly) equal arc length, from its values at increasing
+    ``sigma`` and ``rates(indices)``, its rates at some of them (cubic Hermite between them, so
+    that the points lie on the curve to O(h^4); the arc length is the polyline's)."""
+    length = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(points, axis=0), axis=1))])
+    if length[-1] == 0.0:
+        return points[[0, -1]]
+    keep = np.concatenate([[True], np.diff(length) > 0])
+    at = np.interp(np.linspace(0.0, length[-1], count), length[keep], sigma[keep])
+    i = np.clip(np.searchsorted(sigma, at, side="right") - 1, 0, len(sigma) - 2)
+    needed, where = np.unique(np.concatenate([i, i + 1]), return_inverse=True)
+    slopes = rates(needed)
+    d0, d1 = slopes[where[:count]], slopes[where[count:]]
+    h = (sigma[i + 1] - sigma[i])[:, None]
+    u = (at[:, None] - sigma[i][:, None]) / h
+    return ((2 * u**3 - 3 * u**2 + 1) * points[i] + (u**3 - 2 * u**2 + u) * h * d0
+            + (-2 * u**3 + 3 * u**2) * points[i + 1] + (u**3 - u**2) * h * d1)
 
 
 def reactionless_path(system, q_start, q_goal, p_start, duration: float, *,
                       null_space: str | None = None, gain: float = 2.0,
-                      rtol: float = LAW_RTOL) -> ReactionlessPath:
-    """Integrate (30) toward the goal; finish straight if it stalls (see the module docstring)."""
+                      rtol: float = LAW_RTOL, integrator: str = "cvodes",
+                      samples: int | None = None) -> ReactionlessPath:
+    """Integrate (30) toward the goal; finish straight if it stalls (see the module docstring).
+
+    ``integrator``: "cvodes" (``ReactionlessFlow``, at ``FLOW_RTOL``: what the warm start and
+    ``planner compare`` run) or "dopri5" (numpy, SVD projector, at ``rtol``: the reference; the
+    two paths agree to 2e-5 rad on every library case, tested)."""
     kind = null_space or default_null_space(system)
     if kind == "attitude" and not system.attitude_null_space_defined:
         raise ValueError("the attitude-only null space needs a free base with rotation dofs")
-    dyn = NumericDynamics(system)
     q_start, q_goal = np.asarray(q_start, float), np.asarray(q_goal, float)
+    p_start = np.asarray(p_start, float)
     distance = float(np.linalg.norm(q_goal - q_start))
+    count = samples or SAMPLES
+    moves = distance > 0 and system.m
+    if moves and integrator == "cvodes" and not fm.null_space(
+            coupling(system, NumericDynamics(system), p_start, q_start, kind)).dimension:
+        samples, end = np.array([q_start, q_start]), q_start.copy()  # no null space to move in
+    elif moves and integrator == "cvodes":
+        flow = ReactionlessFlow.of(system)
+        parameters = np.concatenate([p_start, q_goal])
+        points = np.array(flow.integrator(kind)(x0=q_start, p=parameters)["xf"])
+        rate = flow.rates(kind)
+        end = points[:, -1].copy()
+        samples = _by_arc_length(flow_grid(), points.T,
+                                 lambda at: np.array(rate(points[:, at], parameters)).T, count)
+    elif moves:
+        dyn = NumericDynamics(system)
 
-    def rhs(_, q):
-        return null_space_projector(system, dyn, p_start, q, kind) @ (gain * (q_goal - q))
+        def rhs(_, q):
+            return null_space_projector(system, dyn, p_start, q, kind) @ (gain * (q_goal - q))
 
-    # the null-space component converges like exp(-gain s): 40 / gain reaches 1e-17 relative
-    horizon = 40.0 / gain
-    if distance > 0 and system.m:
+        horizon = HORIZON / gain
         sol = dopri5(rhs, 0.0, q_start, horizon, rtol=rtol, atol=1e-3 * rtol)
         end = sol.y_end
-        samples = _evenly_spaced(sol, horizon, SAMPLES)
+        samples = _evenly_spaced(sol, horizon, count)
     else:
         samples, end = np.array([q_start, q_goal]), q_goal.copy()
     remaining = float(np.linalg.norm(q_goal - end))
@@ -209,8 +331,9 @@ def reactionless_path(system, q_start, q_goal, p_start, duration: float, *,
     progress = 1.0 - remaining / distance if distance > 0 else 1.0
     if reached:
         samples[-1] = q_goal  # the last <= REACH_TOLERANCE snapped
-    law = ReactionlessPath(kind, JointPath(samples, duration), end, remaining, progress,
-                           reached, samples, q_goal)
+    fitted = JointPath(samples, duration)
+    law = ReactionlessPath(kind, fitted, end, remaining, progress, reached, fitted.samples,
+                           q_goal)
     if reached:
         return law
     return replace(law, path=law.finished(law.default_share))

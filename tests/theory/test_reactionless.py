@@ -1,5 +1,5 @@
-"""The reactionless law (30): one integration tolerance wherever it runs, and a reach
-tolerance above its error."""
+"""The reactionless law (30): one integration wherever it runs (the flow), a reference it agrees
+with, and a reach tolerance above their error."""
 
 from __future__ import annotations
 
@@ -9,7 +9,8 @@ from support import PROBLEMS
 
 from planner.case import load_case
 from planner.model.urdf import build_system
-from planner.ocp.problem import build_problem
+from planner.ocp.problem import build_problem, goal_configuration
+from planner.ocp.warm_start import PATH_SAMPLES
 from planner.theory.reactionless import LAW_RTOL, REACH_TOLERANCE, reactionless_path
 
 REACHABLE = {"planar_3r_reactionless": PROBLEMS / "free_floating/planar_3r_reactionless.yaml",
@@ -18,13 +19,32 @@ STALLING = {"planar_3r": PROBLEMS / "free_floating/planar_3r.yaml",
             "spatial_7dof_attitude": PROBLEMS / "free_floating/spatial_7dof_attitude.yaml"}
 
 
-def _law(path, rtol=LAW_RTOL):
+def _law(path, rtol=LAW_RTOL, integrator="dopri5", **options):
     case = load_case(path)
     problem = build_problem(case, build_system(case))
     spec = problem.settings.warm_start
-    return reactionless_path(problem.system, problem.q_start, problem.q_goal, problem.p_start,
-                             problem.duration, null_space=spec.null_space, gain=spec.gain,
-                             rtol=rtol)
+    return reactionless_path(problem.system, problem.q_start, goal_configuration(problem),
+                             problem.p_start, problem.duration, null_space=spec.null_space,
+                             gain=spec.gain, rtol=rtol, integrator=integrator, **options)
+
+
+LIBRARY = sorted(p for p in PROBLEMS.rglob("*.yaml")
+                 if p.parent.name not in ("sweeps", "macro_mini"))
+
+
+@pytest.mark.parametrize("path", LIBRARY, ids=[p.stem for p in LIBRARY])
+def test_the_flow_agrees_with_the_reference(path):
+    """The law as the warm start and compare run it (CVODES over a CasADi right-hand side,
+    damped projector, FLOW_RTOL; 100 spline samples) against the reference (dopri5 over numpy
+    SVDs at LAW_RTOL, 400 samples): the same verdict, ends within 1e-5 (measured <= 3.0e-6,
+    ur10_mast; <= 4e-7 elsewhere), paths within 5e-4 rad (measured <= 1.2e-4, kinova: the
+    100-sample spline)."""
+    flow = _law(path, integrator="cvodes", samples=PATH_SAMPLES)
+    reference = _law(path)
+    assert flow.reached == reference.reached
+    assert np.abs(flow.end - reference.end).max() < 1e-5
+    t = np.linspace(0.0, reference.path.duration, 200)
+    assert np.abs(flow.path(t)[0] - reference.path(t)[0]).max() < 5e-4
 
 
 @pytest.mark.parametrize("name", list(REACHABLE))
