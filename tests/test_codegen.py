@@ -34,12 +34,14 @@ def _eventually(condition, timeout: float = 120.0) -> bool:
 
 
 def test_a_built_problem_swaps_in_the_background_compile(cache, monkeypatch):
-    """``auto`` on a large uncached set: the first solve runs interpreted while a detached
-    process compiles; the next solve of the same built problem runs compiled, to the same plan
-    (round-off apart), and a new build finds the library at once."""
+    """``auto`` on an uncached set (P2's, small: below COMPILE_ABOVE), background allowed: the
+    first solve runs interpreted while a detached process compiles; the next solve of the same
+    built problem runs compiled, to the same plan (round-off apart), and a new build finds the
+    library at once."""
     monkeypatch.setenv("PLANNER_BACKGROUND_COMPILE", "1")
-    monkeypatch.setattr(derivatives, "COMPILE_ABOVE", 0)  # P2's functions count as large
     problem = build(FLEXIBLE_2R)
+    assert sum(f.n_instructions() for f in problem.nlp._parts["functions"]) \
+        < derivatives.COMPILE_ABOVE
     assert not problem.nlp.compiled
     pending = problem.nlp._pending
     assert pending and all(codegen.is_pending(lib) or lib.exists() for lib in pending)
@@ -62,8 +64,10 @@ def test_nothing_runs_in_the_background_under_ci(cache, monkeypatch):
     monkeypatch.delenv("PLANNER_BACKGROUND_COMPILE", raising=False)
     monkeypatch.setenv("CI", "true")
     assert not codegen.background_allowed()
+    small = build(FLEXIBLE_2R)  # interpreted, nothing compiled
+    assert not small.nlp.compiled and small.nlp._pending is None
     monkeypatch.setattr(derivatives, "COMPILE_ABOVE", 0)
-    problem = build(FLEXIBLE_2R)  # compiled now, as before
+    problem = build(FLEXIBLE_2R)  # large: compiled now, as before
     assert problem.nlp.compiled and problem.nlp._pending is None
     assert not list(cache.rglob("*.pending"))
     monkeypatch.setenv("PLANNER_BACKGROUND_COMPILE", "1")

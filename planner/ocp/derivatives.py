@@ -24,7 +24,7 @@ import numpy as np
 from planner import codegen
 from planner.errors import InputError
 
-COMPILE_ABOVE = 40_000  # per-point derivative instructions above which "auto" compiles
+COMPILE_ABOVE = 40_000  # instructions above which "auto" compiles in the foreground (no background)
 THREADS = max(1, min(2, os.cpu_count() or 1))
 THREADED_WORK = 100_000  # instructions per mapped call above which it runs on THREADS
 COMPILED_SPEEDUP = 5.0  # compiled per-point derivatives over interpreted ones, at the least:
@@ -56,10 +56,12 @@ def maybe_compiled(functions: list[ca.Function], setting: bool | str, *, name: s
     ``auto`` when already cached or large; whether they were; and, where ``auto`` left a large
     set interpreted for now, the libraries a background compile is writing (None otherwise).
 
-    ``auto`` on a large uncached set compiles in the background where that is allowed
+    ``auto`` on an uncached set compiles in the background where that is allowed
     (``codegen.background_allowed``): the first solve runs interpreted (P3: 25.6 ms per
-    Hessian map against 2.1 ms compiled, ~0.6 s per solve, where the compile takes 6-12 s),
-    and the next build, or the next solve of this one, uses the library."""
+    Hessian map against 2.1 ms compiled, ~0.6 s per solve, where the compile takes 6-12 s; P1:
+    2.9 ms per Hessian against 0.9 ms, its solve 0.21 -> 0.17 s), and the next build, or the
+    next solve of this one, uses the library. Where nothing may run in the background (CI), a
+    large set compiles in the foreground and a small one stays interpreted."""
     if setting is False:
         return functions, False, None
     if not codegen.compiler_available():
@@ -70,7 +72,7 @@ def maybe_compiled(functions: list[ca.Function], setting: bool | str, *, name: s
     large = sum(f.n_instructions() for f in functions) > COMPILE_ABOVE
     cached = all(map(codegen.is_cached, functions))
     if setting == "auto" and not cached:
-        if not large:
+        if not large and not codegen.background_allowed():
             return functions, False, None
         if codegen.background_allowed():
             failed = [codegen.failed_path(codegen.library_path(f)) for f in functions]
@@ -82,7 +84,7 @@ def maybe_compiled(functions: list[ca.Function], setting: bool | str, *, name: s
                           f"({reason}); interpreted (remove {failed[0]} to try again)",
                           file=sys.stderr, flush=True)
                 return functions, False, None
-            if not quiet:
+            if not quiet and large:  # a small set runs fast enough interpreted: no news
                 print(f"planner: compiling the per-point derivatives of {name} in the "
                       f"background (cached in {codegen.cache_dir()}); interpreted meanwhile",
                       file=sys.stderr, flush=True)
