@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import os
 import platform
+import re
 import sys
 import time
 from pathlib import Path
@@ -52,3 +53,24 @@ def _wait_for_background_compiles(cache: Path, timeout: float = 900.0) -> float 
     while any(cache.rglob("*.pending")) and time.perf_counter() - start < timeout:
         time.sleep(0.1)
     return time.perf_counter() - start
+
+
+class Uncached(dict):
+    """A warm-start cache that keeps nothing (``Problem(cache=Uncached())``): every repeat
+    computes its warm start from scratch, the reactionless path included."""
+
+    def __setitem__(self, key, value) -> None:
+        pass
+
+
+TIMING_LINE = re.compile(r"^\s*(\S[^.:]*?)\.*:\s+[\d.]+ \(sys:\s+[\d.]+ wall:\s+([\d.]+)\)")
+
+
+def ipopt_timing(text: str) -> dict[str, float]:
+    """IPOPT's timing statistics (``print_timing_statistics``), wall seconds by name."""
+    out = {}
+    for line in text.splitlines():
+        match = TIMING_LINE.match(line)
+        if match:
+            out[match.group(1).strip()] = float(match.group(2))
+    return out

@@ -37,10 +37,12 @@ def _system(spec: dict):
     return build_system(case_from_dict({"name": spec["name"], "model": model}))
 
 
-def _actuation(crocoddyl, state, system):
+def _actuation(crocoddyl, state, system, boxed: bool = True):
+    """``boxed``: a free base as full actuation with zero-width bounds on its controls (for
+    BoxFDDP); else, like a spring-damper base, the Python model with active controls only."""
     nv = system.model.nv
     P, Q = system.passive_index, system.active_index
-    if not np.any(system.stiffness) and not np.any(system.damping):
+    if boxed and not np.any(system.stiffness) and not np.any(system.damping):
         how = "full actuation, passive controls boxed to 0"
         return crocoddyl.ActuationModelFull(state), nv, how
 
@@ -69,7 +71,9 @@ def _actuation(crocoddyl, state, system):
         def commands(self, data, x, tau):
             data.u[:] = tau[Q]
 
-    return PassiveSprings(), len(Q), "Python actuation model with the base spring-damper"
+    return PassiveSprings(), len(Q), "Python actuation model with the base spring-damper" \
+        if np.any(system.stiffness) or np.any(system.damping) else \
+        "Python actuation model, the active joints only"
 
 
 def build(spec: dict, integrator: str = "rk4"):
@@ -139,9 +143,10 @@ def _running_costs(crocoddyl, state, system, objective: dict, nu: int, control_i
     return running
 
 
-def _terminal_costs(crocoddyl, state, system, spec: dict, nu: int):
-    """The goal and rest as a stiff penalty (Crocoddyl's "constraint"), and the residual
-    vibration energy (quadratic about p = 0 with the goal's H_p)."""
+def _terminal_costs(crocoddyl, state, system, spec: dict, nu: int, goal_penalty: bool = True):
+    """The goal and rest as a stiff penalty (Crocoddyl's "constraint"; not for a solver that
+    imposes it), and the residual vibration energy (quadratic about p = 0 with the goal's
+    H_p)."""
     import pinocchio as pin
 
     model, objective = system.model, spec["objective"]
@@ -151,9 +156,10 @@ def _terminal_costs(crocoddyl, state, system, spec: dict, nu: int):
     terminal = crocoddyl.CostModelSum(state, nu)
     w_goal = np.zeros(2 * nv)
     w_goal[Q] = w_goal[nv + Q] = 2.0 * GOAL_WEIGHT
-    terminal.addCost("goal", crocoddyl.CostModelResidual(
-        state, crocoddyl.ActivationModelWeightedQuad(w_goal),
-        crocoddyl.ResidualModelState(state, x_goal, nu)), 1.0)
+    if goal_penalty:
+        terminal.addCost("goal", crocoddyl.CostModelResidual(
+            state, crocoddyl.ActivationModelWeightedQuad(w_goal),
+            crocoddyl.ResidualModelState(state, x_goal, nu)), 1.0)
     if objective.get("residual_vibration"):
         data = model.createData()
         M = pin.crba(model, data, system.full_configuration(spec.get("p_start", np.zeros(

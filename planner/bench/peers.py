@@ -1,4 +1,5 @@
-"""``planner bench peers``: planner, Crocoddyl and Drake on the same reference problems.
+"""``planner bench peers``: planner, Crocoddyl, mim-solvers and Drake on the same reference
+problems.
 
 For each reference problem of ``problems/benchmarks/`` (P1, P2; P3 for planner alone), in one
 run on one machine:
@@ -6,10 +7,12 @@ run on one machine:
 - **first solve**: a fresh Python process with an empty cache, from the problem to the solution,
   including imports, model building, any derivative generation or compilation (wall time
   measured outside the process);
-- **repeat solve**: the median of 5 solves of the same built problem, each from the same fresh
-  initial guess (planner: the case's warm start, computed in each repeat from the reactionless
-  path the problem computes once; Crocoddyl and Drake: straight-line active states with their
-  constant rates, passive ones held, zero inputs), never the previous solution;
+- **repeat solve**: the median of ``REPEATS`` (21) solves of the same built problem, each from
+  the same fresh initial guess, never the previous solution (planner: the case's warm start
+  computed from scratch in every repeat, the reactionless path included, then IPOPT; its
+  replay timed apart; Crocoddyl, mim-solvers and Drake: straight-line active states with their
+  constant rates, passive ones held, zero inputs); a peer whose first solve takes more than
+  ``SLOW`` seconds is timed on ``SLOW_REPEATS`` (3) instead;
 - iterations, each tool's own objective, and **planner's objective evaluated on the replay**
   of every solution (each peer's active trajectory prescribed as the tool defines it between
   its knots: Drake's DirectCollocation the cubic Hermite of its knot states; Crocoddyl, whose
@@ -45,7 +48,7 @@ from pathlib import Path
 
 import numpy as np
 
-from planner.bench.common import fresh_process, machine
+from planner.bench.common import Uncached, fresh_process, machine
 from planner.case import load_case
 from planner.interrupts import temporary_directory, write_text
 from planner.jsonio import dumps
@@ -62,7 +65,15 @@ REFINE_UP_TO = 800  # intervals: the finest grid a failing Crocoddyl plan is sol
 # tool -> (module, extra arguments)
 PEERS = {"crocoddyl-rk4": ("planner.bench.peer_crocoddyl", ["rk4"]),
          "crocoddyl-euler": ("planner.bench.peer_crocoddyl", ["euler"]),
+         "mim-csqp": ("planner.bench.peer_mim", []),
          "drake": ("planner.bench.peer_drake", [])}
+REPEATS = 21  # timed solves per tool and problem (median)
+SLOW, SLOW_REPEATS = 1.0, 3  # s: a solve slower than this is timed on SLOW_REPEATS only
+# the targets of the speed issue: planner's repeat at most this [s], and at least this many
+# times faster than each peer on the same grid
+PLANNER_TARGETS = {"P1": 0.030, "P2": 0.008, "P3": 0.3}
+PEER_FACTORS = {"crocoddyl-rk4": 10.0, "crocoddyl-euler": 1.0, "mim-csqp": 3.0,
+                "drake": 100.0}
 
 
 def spec_from_case(path: Path) -> dict:
@@ -161,7 +172,7 @@ _PLANNER_FIRST = """
 import json, sys
 import planner
 from planner.interrupts import run
-case = planner.load_case(sys.argv[1])
+case = planner.load_case(sys.argv[1], sys.argv[2:])
 plan = run(lambda: planner.solve(case, quiet=True), "the first solve")
 print(json.dumps({"status": plan.status, "iterations": plan.iterations,
                   "objective": plan.objective["total"],
@@ -169,19 +180,21 @@ print(json.dumps({"status": plan.status, "iterations": plan.iterations,
 """
 
 
-def planner_entry(path: Path, repeats: int, mesh=None) -> dict:
+def planner_entry(path: Path, repeats: int, mesh=None, overrides=None) -> dict:
     """planner's first solve (a fresh process, ``planner.solve`` of the case file: its grid
-    refined where the gate needs it) and its repeats (warm start + IPOPT) on one built problem
-    on ``mesh`` (None: the case's first grid)."""
-    first_wall, first, error = fresh_process(["-c", _PLANNER_FIRST, str(path)])
-    built = Problem(load_case(path), mesh=mesh)
+    refined where the gate needs it) and its repeats on one built problem on ``mesh`` (None:
+    the case's first grid): each the warm start from scratch (the reactionless path included)
+    and IPOPT, the replay timed apart."""
+    first_wall, first, error = fresh_process(["-c", _PLANNER_FIRST, str(path), *(overrides or [])])
+    built = Problem(load_case(path, overrides), mesh=mesh, cache=Uncached())
     plans = [built.solve() for _ in range(repeats)]
     times = [plan.warm_start["time_s"] + plan.solve_time_s for plan in plans]
     plan, transcription = plans[-1], built.transcription
     return {"tool": f"planner ({transcription.name}, N = {transcription.intervals})",
             "first_s": first_wall,
             "first_status": (first or {}).get("status", error), "first": first or {},
-            "repeat_s": times,
+            "repeat_s": times, "warm_start_s": [p.warm_start["time_s"] for p in plans],
+            "replay_s": [p.replay_time_s for p in plans],
             "iterations": plan.iterations, "status": plan.status,
             "objective": plan.objective["total"], "plan": plan}
 
@@ -193,6 +206,8 @@ def peer_entry(name: str, spec: dict, spec_path: Path, repeats: int) -> dict:
         return {"tool": name, "error": f"first solve failed: {error}"}
     import importlib
 
+    if max(first.get("solve_s", [0.0])) > SLOW:
+        repeats = min(repeats, SLOW_REPEATS)
     result = importlib.import_module(module).solve(spec, repeats, *extra)
     return {"tool": result["peer"], "first_s": first_wall, "first_status": first["status"],
             "repeat_s": result["solve_s"], "iterations": result["iterations"],
@@ -278,7 +293,10 @@ def replay_peer(problem, result: dict) -> dict:
             "open_loop_goal_error": float(np.abs(open_loop["q"][-1] - problem.q_goal).max())}
 
 
-def run(out_dir: str | Path = "results", repeats: int = 5, root: Path | None = None,
+HERMITE_SIMPSON_50 = ["transcription.method=hermite-simpson", "transcription.intervals=50"]
+
+
+def run(out_dir: str | Path = "results", repeats: int = REPEATS, root: Path | None = None,
         peers: tuple[str, ...] = tuple(PEERS)) -> Path:
     root = Path(root or Path.cwd())
     missing = [p for p in peers if not _available(p)]
@@ -304,6 +322,11 @@ def run(out_dir: str | Path = "results", repeats: int = 5, root: Path | None = N
                     e = planner_entry(path, repeats, refined.transcription.mesh)
                     e["replay"] = _planner_replay(e.pop("plan"))
                     entry["planner-refined"] = e
+            if label == "P3":  # the speed target's variant: Hermite-Simpson, 50 intervals
+                print(f"{label}: planner, hermite-simpson on 50 intervals ...", flush=True)
+                e = planner_entry(path, repeats, overrides=HERMITE_SIMPSON_50)
+                e["replay"] = _planner_replay(e.pop("plan"))
+                entry["planner-hs"] = e
             if label != "P3":
                 spec = spec_from_case(path)
                 spec_path = Path(tmp) / f"{label}.json"
@@ -340,13 +363,16 @@ def _planner_replay(plan) -> dict:
 def _available(peer: str) -> bool:
     import importlib.util
 
-    module = "pydrake" if peer == "drake" else "crocoddyl"
+    module = {"drake": "pydrake", "mim-csqp": "mim_solvers"}.get(peer, "crocoddyl")
     return importlib.util.find_spec(module) is not None
 
 
 def _machine() -> dict:
     info = machine()
-    for name, module in (("crocoddyl", "crocoddyl"), ("drake", "pydrake")):
+    import pinocchio  # noqa: F401  (first: mim_solvers finds Boost through what it loaded)
+
+    for name, module in (("crocoddyl", "crocoddyl"), ("mim_solvers", "mim_solvers"),
+                         ("drake", "pydrake")):
         try:
             imported = __import__(module)
             info[name] = getattr(imported, "__version__", "installed")
@@ -358,19 +384,22 @@ def _machine() -> dict:
 def markdown(results: dict) -> str:
     m = results["machine"]
     lines = [
-        "# planner against Crocoddyl and Drake",
+        "# planner against Crocoddyl, mim-solvers and Drake",
         "",
         f"Generated by `planner bench peers` on {m['date']}: {m['cpu']}, {m['cores']} cores, "
         f"planner {m['planner']}, casadi {m['casadi']}, pinocchio {m['pinocchio']}, "
-        f"crocoddyl {m.get('crocoddyl')}, drake {m.get('drake')}.",
+        f"crocoddyl {m.get('crocoddyl')}, mim-solvers {m.get('mim_solvers')}, "
+        f"drake {m.get('drake')}.",
         "",
         "**first** = a fresh process with no cache (imports, model, derivative generation or "
-        "compilation, solve); **repeat** = median of 5 solves of the built problem from the "
-        "same fresh initial guess (planner: its case's warm start, included in the time; the "
-        "reactionless path it starts from is computed once per problem, in the first repeat, "
-        "like the per-point derivatives once per system; Crocoddyl and Drake: the active "
-        "coordinates straight from start to goal with their constant rates, passive ones held, "
-        "zero inputs). **J replayed** = planner's objective of the case evaluated on planner's "
+        f"compilation, solve); **repeat** = median of {REPEATS} solves of the built problem "
+        "from the same fresh initial guess, never an earlier solution (planner: its case's "
+        "warm start computed from scratch in every repeat, the reactionless path included, "
+        "then IPOPT; its replay timed apart, below each table; Crocoddyl, mim-solvers and "
+        "Drake: the active coordinates straight from start to goal with their constant rates, "
+        "passive ones held, zero inputs; a tool whose first solve takes more than "
+        f"{SLOW:g} s: median of {SLOW_REPEATS}). **J replayed** = planner's objective of the "
+        "case evaluated on planner's "
         "independent replay of each tool's solution (its active trajectory prescribed as the "
         "tool defines it between its knots: Drake's the cubic Hermite of its knot states; "
         "Crocoddyl's, which its shooting nodes do not define, the cubic spline of its knot "
@@ -404,7 +433,7 @@ def _problem_section(label: str, entry: dict) -> list[str]:
     def f(x, fmt=".3g"):
         return "n/a" if x is None else format(x, fmt)
 
-    for key in ("planner", "planner-refined", *_with_refined(PEERS)):
+    for key in ("planner", "planner-refined", "planner-hs", *_with_refined(PEERS)):
         e = entry.get(key)
         if e is None:
             continue
@@ -422,6 +451,14 @@ def _problem_section(label: str, entry: dict) -> list[str]:
             f"{f(r.get('open_loop_active_deviation'))} | "
             f"{f(repeat / planner_repeat, '.2g')} |")
     lines.append("")
+    for key in ("planner", "planner-refined", "planner-hs"):
+        e = entry.get(key)
+        if e is None or "error" in e or "warm_start_s" not in e:
+            continue
+        warm, total = statistics.median(e["warm_start_s"]), statistics.median(e["repeat_s"])
+        lines += [f"{e['tool']}: repeat {total * 1e3:.1f} ms = warm start "
+                  f"{warm * 1e3:.1f} ms + IPOPT (medians); its replay, timed apart, "
+                  f"{statistics.median(e['replay_s']):.3f} s.", ""]
     for peer in PEERS:
         sweep = entry.get(f"{peer}-refined", {}).get("sweep")
         if sweep:
@@ -447,7 +484,7 @@ def _refined_target(e: dict, refined: dict, tolerance, repeat: float, ours, fact
     optimum = "" if ours is None or theirs is None else (
         f"; optimum on the replay {ours:.5g} vs {theirs:.5g}: {_verdict(ours <= theirs)}")
     return (f"    - {failing}; on the grid where it passes (N = {refined['intervals']}): "
-            f"{ratio:.3g}x faster (target {factor}x): {_verdict(ratio >= factor)}{optimum}")
+            f"{ratio:.3g}x faster (target {factor:g}x): {_verdict(ratio >= factor)}{optimum}")
 
 
 def _with_refined(peers) -> list[str]:
@@ -459,51 +496,54 @@ def _verdict(ok: bool) -> str:
 
 
 def _targets(results: dict) -> list[str]:
-    """The issue's targets, each checked on this run's numbers."""
+    """The speed issue's targets, each checked on this run's numbers."""
     out = ["## Targets", "",
-           "Repeat solve at least 2x faster than Crocoddyl and 20x faster than Drake + IPOPT "
-           "where Drake converges; first solve under 1.5 s; planner's optimum at least as good "
-           "as each peer's, both evaluated on the replay; P3 repeat under 1 s. Where a "
-           "Crocoddyl plan fails the replay check planner's plans pass (its base trajectory "
-           "further from the replay than the case's `solver.replay_tolerance`), the speed "
-           "target is also judged where that peer's plan passes it (grids doubled up to "
-           f"{REFINE_UP_TO} intervals).", ""]
+           "planner's repeat (warm start from scratch + IPOPT, median) at most "
+           + ", ".join(f"{t * 1e3:g} ms ({label})" for label, t in PLANNER_TARGETS.items())
+           + " (P3: `--set transcription.method=hermite-simpson`, 50 intervals), on a plan "
+           "the replay verifies (the first passing grid where 50 intervals does not verify); "
+           "faster than each peer on the same grid by "
+           + ", ".join(f"{factor:g}x ({peer})" for peer, factor in PEER_FACTORS.items())
+           + " (Drake: where it converges); planner's optimum at least as good as each "
+           "peer's, both evaluated on the replay. Where a Crocoddyl plan fails the replay "
+           "check planner's plans pass (its base trajectory further from the replay than the "
+           "case's `solver.replay_tolerance`), the speed target is also judged where that "
+           f"peer's plan passes it (grids doubled up to {REFINE_UP_TO} intervals).", ""]
     for label, entry in results["problems"].items():
-        reference = entry.get("planner-refined", entry["planner"])
+        key = "planner-hs" if label == "P3" and "planner-hs" in entry else (
+            "planner-refined" if "planner-refined" in entry else "planner")
+        reference = entry[key]
         if "error" in reference:
             out.append(f"- {label}: planner failed ({reference['error']})")
             continue
         repeat = statistics.median(reference["repeat_s"])
         ours = reference.get("replay", {}).get("objective_on_replay")
-        first, first_status = entry["planner"]["first_s"], entry["planner"]["first_status"]
-        out.append(f"- {label}: first solve {first:.2f} s, {first_status}: "
-                   f"{_verdict(first < 1.5 and first_status in ('optimal', 'acceptable'))}"
-                   if label != "P3" else
-                   f"- {label}: repeat {repeat:.3f} s (< 1 s): {_verdict(repeat < 1.0)}")
-        for key, factor in (("crocoddyl-rk4", 2), ("crocoddyl-euler", 2), ("drake", 20)):
-            e = entry.get(key)
+        target = PLANNER_TARGETS.get(label)
+        verified = reference["status"] == "optimal"
+        out.append(f"- {label}: {reference['tool']} repeat {repeat * 1e3:.1f} ms, "
+                   f"{reference['status']} (target {target * 1e3:g} ms, verified): "
+                   f"{_verdict(repeat <= target and verified)}; first solve "
+                   f"{entry['planner']['first_s']:.2f} s")
+        for peer, factor in PEER_FACTORS.items():
+            e = entry.get(peer)
             if e is None or "error" in e:
                 continue
             ratio = statistics.median(e["repeat_s"]) / repeat
-            speed = (f"{ratio:.3g}x faster (target {factor}x): {_verdict(ratio >= factor)}"
-                     if key != "drake" or e.get("success") else
+            converged = e.get("success", True)
+            speed = (f"{ratio:.3g}x faster (target {factor:g}x): {_verdict(ratio >= factor)}"
+                     if peer != "drake" or converged else
                      f"{ratio:.3g}x faster; the target does not apply (Drake did not converge: "
                      f"{e['status']})")
+            if peer != "drake" and not converged:
+                speed += f" (it did not converge: {e['status']})"
             theirs = e.get("replay", {}).get("objective_on_replay")
             if ours is None or theirs is None:
                 out.append(f"  - vs {e['tool']}: {speed}; no replayed objective to compare")
             else:
                 out.append(f"  - vs {e['tool']}: {speed}; optimum on the replay {ours:.5g} vs "
                            f"{theirs:.5g}: {_verdict(ours <= theirs)}")
-            refined = entry.get(f"{key}-refined")
+            refined = entry.get(f"{peer}-refined")
             if refined is not None:
                 out.append(_refined_target(e, refined, entry.get("replay_tolerance"), repeat,
                                            ours, factor))
-    firsts = ", ".join(
-        f"{label} {e['repeat_s'][0]:.3f} s (median {statistics.median(e['repeat_s']):.3f} s)"
-        for label, entry in results["problems"].items()
-        if "error" not in (e := entry.get("planner-refined", entry["planner"])))
-    out += ["", "planner's repeats include its warm start; the first repeat of each problem also "
-            f"computes the reactionless path the warm start starts from (once per problem): "
-            f"{firsts}.", ""]
-    return out
+    return [*out, ""]

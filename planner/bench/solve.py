@@ -9,6 +9,9 @@
   (the first repeat pays it; ``warm_start_first_s``).
 - **warm starts**: iterations of each warm start (reactionless, linear, none) per case.
 - **grid sweep**: the reference planar case over 25 ... 400 intervals: time per iteration.
+- **per-iteration cost**: P1, P2, P3 (Hermite-Simpson) and a real arm on a 6-DOF base, 25 ...
+  800 intervals, their first ``PROFILE_ITERATIONS`` IPOPT iterations split by IPOPT's own timing
+  statistics (KKT factorization, back-solves, derivative callbacks, the rest).
 
 Writes ``results/BENCHMARKS.md`` and the raw numbers to ``results/bench-solve.json``; and
 ``results/COMPARISON.md``: ``planner compare`` on every case (figures in ``results/figures/``).
@@ -22,9 +25,9 @@ from pathlib import Path
 
 import numpy as np
 
-from planner.bench.common import fresh_process, machine
+from planner.bench.common import Uncached, fresh_process, ipopt_timing, machine
 from planner.case import case_files, load_case
-from planner.interrupts import write_text
+from planner.interrupts import temporary_directory, write_text
 from planner.jsonio import dumps
 from planner.ocp.nlp import conserved_components
 from planner.ocp.pipeline import Problem, solve
@@ -64,7 +67,7 @@ def repeat_solves(case_path: Path, kinds=WARM_STARTS, repeats: int = 5,
     """Per warm start: median (warm start + IPOPT) over ``repeats`` solves of one built problem
     on ``mesh`` (the verified one; None: the case's first grid); the replay of each solve is
     timed apart."""
-    built = Problem(load_case(case_path), mesh=mesh)
+    built = Problem(load_case(case_path), mesh=mesh, cache=Uncached())
     nlp = built.nlp
     out = {"intervals": nlp.transcription.intervals, "method": nlp.transcription.name,
            "build_s": nlp.build_time, "compiled": nlp.compiled, "warm_starts": {}}
@@ -146,6 +149,56 @@ def grid_sweep(case_path: Path, intervals=SWEEP) -> list[dict]:
     return rows
 
 
+PROFILE_CASES = {  # label -> (case, overrides): the stage sizes of the speed issue
+    "P1": ("problems/benchmarks/p1_planar_3r.yaml", []),
+    "P2": ("problems/benchmarks/p2_flexible_2r.yaml", []),
+    "P3": ("problems/benchmarks/p3_spatial_7dof.yaml",
+           ["transcription.method=hermite-simpson"]),
+    "Panda": ("problems/real/panda_spacecraft.yaml", []),
+}
+PROFILE_GRIDS = (25, 50, 100, 200, 400, 800)
+PROFILE_ITERATIONS = 10  # IPOPT iterations timed per grid (at most: P2 converges in fewer)
+
+
+def iteration_profile(case_path: Path, overrides: list[str], intervals: int) -> dict:
+    """One solve on ``intervals`` uniform intervals, IPOPT stopped after
+    ``PROFILE_ITERATIONS``, its time per iteration split by IPOPT's timing statistics: the KKT
+    factorization (MUMPS's numeric factorization: the augmented system's solves less their
+    back-solves and symbolic analysis), the back-solves, the derivative callbacks, the rest."""
+    case = load_case(case_path, [*overrides, f"transcription.intervals={intervals}"])
+    with temporary_directory() as tmp:
+        log = Path(tmp) / "ipopt.txt"
+        built = Problem(case, ipopt={"print_timing_statistics": "yes", "output_file": str(log),
+                                     "file_print_level": 3, "max_iter": PROFILE_ITERATIONS})
+        plan = built.solve()
+        timing = ipopt_timing(log.read_text())
+    stats = plan.solver_stats
+    iterations = max(int(stats.get("iter_count", plan.iterations) or 0), 1)
+    solves = timing.get("StdAugSystemSolverMultiSolve", 0.0)
+    back = timing.get("LinearSystemBackSolve", 0.0)
+    analysis = timing.get("LinearSystemSymbolicFactorization", 0.0)
+    callbacks = timing.get("Function Evaluations", 0.0)
+    total = timing.get("OverallAlgorithm", plan.solve_time_s)
+    factorization = max(solves - back - analysis, 0.0)
+    rest = max(total - solves - callbacks, 0.0)
+    return {"intervals": intervals, "iterations": iterations,
+            "variables": built.nlp.layout.size, "constraints": int(built.nlp.g.shape[0]),
+            "compiled": built.nlp.compiled,
+            "ms": {name: 1e3 * value / iterations for name, value in (
+                ("total", total), ("factorization", factorization), ("back-solves", back),
+                ("analysis", analysis), ("callbacks", callbacks), ("rest", rest))}}
+
+
+def iteration_profiles(root: Path, grids=PROFILE_GRIDS) -> dict:
+    out = {}
+    for label, (case, overrides) in PROFILE_CASES.items():
+        out[label] = {"case": case, "overrides": overrides, "grids": []}
+        for N in grids:
+            print(f"per-iteration cost: {label} on {N} intervals ...", flush=True)
+            out[label]["grids"].append(iteration_profile(root / case, overrides, N))
+    return out
+
+
 VARIANTS = {  # name -> CollocationNLP keyword arguments
     "default": {},
     "velocity defects": {"conserve_momentum": False},  # no free-base momentum rows
@@ -209,6 +262,7 @@ def run(out_dir: str | Path = "results", quick: bool = False, root: Path | None 
         results["ablation"][path.relative_to(root).as_posix()] = ablation(path)
     print("grid sweep ...", flush=True)
     results["sweep"] = grid_sweep(root / SWEEP_CASE, SWEEP[:3] if quick else SWEEP)
+    results["profiles"] = iteration_profiles(root, PROFILE_GRIDS[:2] if quick else PROFILE_GRIDS)
     out = Path(out_dir)
     write_text(out / "bench-solve.json", dumps(results, indent=1) + "\n")
     report = write_text(out / "BENCHMARKS.md", markdown(results, quick))
@@ -285,6 +339,7 @@ def markdown(results: dict, quick: bool) -> str:
     lines += _ipopt_time_section(results)
     lines += _ablation_section(results)
     lines += _sweep_section(results)
+    lines += _profile_section(results)
     lines += ["", _targets(results), ""]
     return "\n".join(lines)
 
@@ -434,6 +489,42 @@ def _sweep_section(results: dict) -> list[str]:
         lines.append(f"| {r['intervals']} | {r['iterations']} | {r['ipopt_s']:.2f} | "
                      f"{r['ms_per_iteration']:.1f} | {r['build_s']:.2f} | {r['status']} | "
                      f"{r['replay_deviation']:.1e} | {r['objective']:.5g} |")
+    return lines
+
+
+def _profile_section(results: dict) -> list[str]:
+    profiles = results.get("profiles")
+    if not profiles:
+        return []
+    lines = ["", "## Per-iteration cost (IPOPT + MUMPS, the only backend)", "",
+             f"Each problem on uniform grids, IPOPT stopped after {PROFILE_ITERATIONS} "
+             "iterations (P2 converges in fewer), milliseconds per iteration from IPOPT's own "
+             "timing statistics: **factorization** = MUMPS's numeric LDL^T of the KKT system "
+             "(the augmented system's solves less their back-solves and symbolic analysis), "
+             "**back-solves**, **analysis** (MUMPS's ordering, once per solve), **callbacks** "
+             "= objective, constraints, Jacobian and Hessian evaluations, **rest** = IPOPT's "
+             "own vector work. **per interval** = total / N (flat = linear in N).", "",
+             "| problem | N | variables | constraints | iterations | total [ms] | "
+             "factorization | back-solves | analysis | callbacks | rest | per interval [ms] |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    for label, p in profiles.items():
+        for g in p["grids"]:
+            ms = g["ms"]
+            lines.append(f"| {label} | {g['intervals']} | {g['variables']} | "
+                         f"{g['constraints']} | {g['iterations']} | {ms['total']:.1f} | "
+                         f"{ms['factorization']:.1f} | {ms['back-solves']:.1f} | "
+                         f"{ms['analysis']:.1f} | {ms['callbacks']:.1f} | {ms['rest']:.1f} | "
+                         f"{ms['total'] / g['intervals']:.2f} |")
+    lines.append("")
+    for label, p in profiles.items():
+        grids = p["grids"]
+        if len(grids) >= 2:
+            a, b = grids[0], grids[-1]
+            growth = b["ms"]["total"] / a["ms"]["total"]
+            sets = "".join(f" --set {o}" for o in p["overrides"])
+            lines.append(f"- {label} (`{p['case']}`{sets}): x{growth:.1f} per iteration for "
+                         f"x{b['intervals'] / a['intervals']:.0f} intervals ({a['intervals']} "
+                         f"-> {b['intervals']}).")
     return lines
 
 

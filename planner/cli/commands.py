@@ -417,7 +417,7 @@ def bench(args) -> int:
     elif args.what == "peers":
         from planner.bench.peers import run
 
-        run(out_dir=args.out, repeats=1 if args.quick else 5)
+        run(out_dir=args.out, repeats=1 if args.quick else 21)
     elif args.what == "fuzz":
         from planner.bench.fuzz import run
         from planner.cli import main

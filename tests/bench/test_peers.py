@@ -16,14 +16,16 @@ def _entry(tool, repeat, J, status="optimal", success=True, first=1.0):
                        "peak_joint_rate": 1.0}}
 
 
-def _results(planner_first_status="optimal"):
+def _results(planner_status="optimal"):
     machine = {k: "?" for k in ("date", "cpu", "cores", "planner", "casadi", "pinocchio")}
     p1 = {"case": "p1.yaml",
-          "planner": _entry("planner", 0.2, 0.036, status=planner_first_status),
-          "crocoddyl-rk4": _entry("crocoddyl-rk4", 1.0, 0.08),  # 5x: met
-          "crocoddyl-euler": _entry("crocoddyl-euler", 0.3, 0.03),  # 1.5x, better J: missed
-          "drake": _entry("drake", 3.0, 0.036, success=True)}  # 15x: missed
-    p2 = {"case": "p2.yaml", "planner": _entry("planner", 0.1, 5e-4),
+          "planner": _entry("planner", 0.02, 0.036, status=planner_status),
+          "crocoddyl-rk4": _entry("crocoddyl-rk4", 0.1, 0.08),  # 5x: missed (10x)
+          "crocoddyl-euler": _entry("crocoddyl-euler", 0.03, 0.03),  # 1.5x, better J
+          "mim-csqp": _entry("mim-csqp", 0.3, 0.0361, success=False,
+                             status="not converged"),  # 15x, not converged
+          "drake": _entry("drake", 3.0, 0.036, success=True)}  # 150x: met
+    p2 = {"case": "p2.yaml", "planner": _entry("planner", 0.01, 5e-4),  # 10 ms > 8 ms
           "drake": _entry("drake", 100.0, 7e-4, status="Max iteration exceeded",
                           success=False)}
     return {"machine": machine, "problems": {"P1": p1, "P2": p2}}
@@ -32,19 +34,23 @@ def _results(planner_first_status="optimal"):
 def test_targets_are_judged_on_the_numbers():
     text = markdown(_results())
     targets = text[text.index("## Targets"):]
-    assert "- P1: first solve 1.00 s, optimal: met" in targets
-    assert "vs crocoddyl-rk4: 5x faster (target 2x): met; optimum on the replay 0.036 vs " \
-           "0.08: met" in targets
-    assert "vs crocoddyl-euler: 1.5x faster (target 2x): **missed**; optimum on the replay " \
+    assert "- P1: planner repeat 20.0 ms, optimal (target 30 ms, verified): met" in targets
+    assert "- P2: planner repeat 10.0 ms, optimal (target 8 ms, verified): **missed**" \
+        in targets
+    assert "vs crocoddyl-rk4: 5x faster (target 10x): **missed**; optimum on the replay " \
+           "0.036 vs 0.08: met" in targets
+    assert "vs crocoddyl-euler: 1.5x faster (target 1x): met; optimum on the replay " \
            "0.036 vs 0.03: **missed**" in targets
-    assert "vs drake: 15x faster (target 20x): **missed**" in targets
+    assert "vs mim-csqp: 15x faster (target 3x): met (it did not converge: not converged)" \
+        in targets
+    assert "vs drake: 150x faster (target 100x): met" in targets
     assert "the target does not apply (Drake did not converge: Max iteration exceeded)" in targets
-    assert "P1 0.200 s (median 0.200 s)" in targets  # the first repeat, disclosed
 
 
-def test_an_unverified_first_solve_misses_the_first_solve_target():
+def test_an_unverified_plan_misses_the_speed_target():
     targets = markdown(_results("unverified"))
-    assert "- P1: first solve 1.00 s, unverified: **missed**" in targets
+    assert "- P1: planner repeat 20.0 ms, unverified (target 30 ms, verified): **missed**" \
+        in targets
 
 
 def _refined(tool, repeat, J, intervals):
@@ -70,9 +76,9 @@ def test_a_peer_plan_failing_the_replay_check_is_also_judged_where_it_passes():
     text = markdown(results)
     targets = text[text.index("## Targets"):]
     assert "- its plan fails the replay check (deviation 0.4 > 0.0001); on the grid where it " \
-           "passes (N = 800): 5x faster (target 2x): met; optimum on the replay 0.036 vs " \
+           "passes (N = 800): 50x faster (target 1x): met; optimum on the replay 0.036 vs " \
            "0.04: met" in targets
-    assert "vs crocoddyl-euler: 0.5x faster (target 2x): **missed**" in targets  # P2 grid
+    assert "vs crocoddyl-euler: 5x faster (target 1x): met" in targets  # P2 grid
     assert "(deviation 0.29 at 800): no correct plan of this peer to compare with" in targets
     assert "| crocoddyl-euler (N = 800) | 1.00 | 1.000 |" in text  # its own table row
     assert "crocoddyl-euler on finer grids (one solve each): N = 800: deviation 5e-05" in text

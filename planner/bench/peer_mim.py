@@ -1,0 +1,135 @@
+"""mim-solvers peer for ``planner bench peers``: CSQP, the constrained multiple-shooting SQP.
+
+The same Crocoddyl shooting problem as ``peer_crocoddyl`` (planner's own Pinocchio model, the
+same actuation, running costs and RK4 steps on planner's grid), but with the constraints hard:
+the torque limits as bounds on the controls (a free base's passive controls fixed at zero) at
+every node, and the rest-to-rest goal (active coordinates at the goal, at rest) as a terminal
+equality, where FDDP needs a penalty. CSQP solves each SQP step's QP by ADMM on the Riccati
+structure; its own stopping test (``termination_tolerance``, KKT residual) and QP tolerances at
+their defaults, at most ``MAX_ITERATIONS`` (``SETTINGS``: the line search).
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+import time
+
+import numpy as np
+
+from planner.bench.peer_crocoddyl import (
+    _actuation,
+    _initial_guess,
+    _running_costs,
+    _system,
+    _terminal_costs,
+)
+
+MAX_ITERATIONS = 300
+UNBOUNDED = 1e4  # the terminal state's free components: infinite bounds made CSQP diverge on P1
+# CSQP at its defaults (filter line search), and where they do not converge its merit line
+# search with the merit weights raised: at the defaults the full steps from the straight-line
+# guess tore P1's gaps open (1.7 -> 330) and it diverged; the merit search stops short on P2
+SETTINGS = {"defaults": {},
+            "merit line search, mu 100": {"use_filter_line_search": False,
+                                          "mu_dynamic": 100.0, "mu_constraint": 100.0}}
+
+
+def build(spec: dict):
+    import crocoddyl
+
+    system = _system(spec)
+    model = system.model
+    nv = model.nv
+    P, Q = system.passive_index, system.active_index
+    state = crocoddyl.StateMultibody(model)
+    actuation, nu, how = _actuation(crocoddyl, state, system, boxed=False)
+    T, N = float(spec["duration"]), int(spec["intervals"])
+
+    def control_index(i):
+        return Q[i] if nu == nv else i
+
+    lower, upper = np.zeros(nu), np.zeros(nu)
+    for i in range(system.n):
+        lower[control_index(i)] = -spec["torque_limit"][i]
+        upper[control_index(i)] = spec["torque_limit"][i]
+    limits = crocoddyl.ConstraintModelManager(state, nu)
+    limits.addConstraint("torque_limits", crocoddyl.ConstraintModelResidual(
+        state, crocoddyl.ResidualModelControl(state, nu), lower, upper))
+    x_goal = np.zeros(2 * nv)
+    x_goal[Q] = spec["q_goal"]
+    free = np.full(2 * nv, UNBOUNDED)
+    free[Q] = free[nv + Q] = 0.0  # the active goal and rest, exactly
+    goal = crocoddyl.ConstraintModelManager(state, nu)
+    goal.addConstraint("goal", crocoddyl.ConstraintModelResidual(
+        state, crocoddyl.ResidualModelState(state, x_goal, nu), -free, free))
+    running = crocoddyl.DifferentialActionModelFreeFwdDynamics(
+        state, actuation, _running_costs(crocoddyl, state, system, spec["objective"], nu,
+                                         control_index), limits)
+    terminal = crocoddyl.DifferentialActionModelFreeFwdDynamics(
+        state, actuation, _terminal_costs(crocoddyl, state, system, spec, nu, goal_penalty=False),
+        goal)
+    step = crocoddyl.RKType.four
+    running_model = crocoddyl.IntegratedActionModelRK(running, step, T / N)
+    terminal_model = crocoddyl.IntegratedActionModelRK(terminal, step, 0.0)
+    x0 = np.zeros(2 * nv)
+    x0[P] = spec.get("p_start", np.zeros(system.m))
+    x0[Q] = spec["q_start"]
+    problem = crocoddyl.ShootingProblem(x0, [running_model] * N, terminal_model)
+    problem.nthreads = 1  # as for Crocoddyl: one thread is its best setting on 2 cores
+    return system, problem, x0, nu, how
+
+
+def solve(spec: dict, repeats: int = 5) -> dict:
+    import importlib
+
+    import pinocchio  # noqa: F401  (first: mim_solvers finds Boost through what it loaded)
+
+    mim_solvers = importlib.import_module("mim_solvers")
+
+    start = time.perf_counter()
+    system, problem, x0, nu, how = build(spec)
+    build_s = time.perf_counter() - start
+    N = int(spec["intervals"])
+    setting = "defaults"
+    for setting in SETTINGS:  # the defaults; where they do not converge, the merit search
+        solver = mim_solvers.SolverCSQP(problem)
+        solver.with_callbacks = False
+        for key, value in SETTINGS[setting].items():
+            setattr(solver, key, value)
+        times, converged = [], False
+        for _ in range(max(1, repeats)):
+            xs, us = _initial_guess(spec, system, x0, nu)
+            start = time.perf_counter()
+            converged = solver.solve(xs, us, MAX_ITERATIONS, False)
+            times.append(time.perf_counter() - start)
+            if not converged:
+                break
+        if converged:
+            break
+    nv = system.model.nv
+    P, Q = system.passive_index, system.active_index
+    X, U = np.array(solver.xs), np.array(solver.us)
+    tau = U[:, Q] if nu == nv else U
+    tau = np.vstack([tau, tau[-1:]])  # zero-order hold: the last interval's torque at T
+    T = float(spec["duration"])
+    return {
+        "peer": "mim-csqp-rk4" if setting == "defaults" else f"mim-csqp-rk4 ({setting})",
+        "version": getattr(mim_solvers, "__version__", "?"),
+        "status": "converged" if converged else "not converged",
+        "success": bool(converged), "iterations": int(solver.iter),
+        "objective": float(solver.cost), "build_s": build_s, "solve_s": times,
+        "t": np.linspace(0.0, T, N + 1).tolist(),
+        "q": X[:, Q].tolist(), "qd": X[:, nv + Q].tolist(),
+        "p": X[:, P].tolist(), "pd": X[:, nv + P].tolist(), "tau": tau.tolist(),
+        "control": "zero-order hold",
+        "setting": setting,
+        "notes": f"{how}; torque limits and the terminal goal and rest as hard constraints; "
+                 f"rk4 integration on the planner's grid; CSQP {setting}",
+    }
+
+
+if __name__ == "__main__":
+    reps = int(sys.argv[2]) if len(sys.argv) > 2 else 1
+    with open(sys.argv[1]) as handle:
+        print(json.dumps(solve(json.load(handle), reps)))
