@@ -24,7 +24,7 @@ import numpy as np
 GOAL_WEIGHT = 1e5  # terminal penalty on the active goal and rest: Crocoddyl's "constraint"
 
 
-def _system(spec: dict):
+def system_of(spec: dict):
     from planner.case import case_from_dict
     from planner.model.urdf import build_system
 
@@ -37,7 +37,7 @@ def _system(spec: dict):
     return build_system(case_from_dict({"name": spec["name"], "model": model}))
 
 
-def _actuation(crocoddyl, state, system, boxed: bool = True):
+def actuation_model(crocoddyl, state, system, boxed: bool = True):
     """``boxed``: a free base as full actuation with zero-width bounds on its controls (for
     BoxFDDP); else, like a spring-damper base, the Python model with active controls only."""
     nv = system.model.nv
@@ -79,19 +79,19 @@ def _actuation(crocoddyl, state, system, boxed: bool = True):
 def build(spec: dict, integrator: str = "rk4"):
     import crocoddyl
 
-    system = _system(spec)
+    system = system_of(spec)
     model = system.model
     nv = model.nv
     P, Q = system.passive_index, system.active_index
     state = crocoddyl.StateMultibody(model)
-    actuation, nu, how = _actuation(crocoddyl, state, system)
+    actuation, nu, how = actuation_model(crocoddyl, state, system)
     T, N = float(spec["duration"]), int(spec["intervals"])
 
     def control_index(i):  # column of u for active joint i
         return Q[i] if nu == nv else i
 
-    running = _running_costs(crocoddyl, state, system, spec["objective"], nu, control_index)
-    terminal = _terminal_costs(crocoddyl, state, system, spec, nu)
+    running = running_costs(crocoddyl, state, system, spec["objective"], nu, control_index)
+    terminal = terminal_costs(crocoddyl, state, system, spec, nu)
     lower, upper = np.zeros(nu), np.zeros(nu)
     for i in range(system.n):
         lower[control_index(i)] = -spec["torque_limit"][i]
@@ -121,7 +121,7 @@ def build(spec: dict, integrator: str = "rk4"):
     return system, problem, x0, nu, how
 
 
-def _running_costs(crocoddyl, state, system, objective: dict, nu: int, control_index):
+def running_costs(crocoddyl, state, system, objective: dict, nu: int, control_index):
     """base_motion (passive rates) and effort, as Crocoddyl residual costs."""
     nv, P = system.model.nv, system.passive_index
     running = crocoddyl.CostModelSum(state, nu)
@@ -143,7 +143,7 @@ def _running_costs(crocoddyl, state, system, objective: dict, nu: int, control_i
     return running
 
 
-def _terminal_costs(crocoddyl, state, system, spec: dict, nu: int, goal_penalty: bool = True):
+def terminal_costs(crocoddyl, state, system, spec: dict, nu: int, goal_penalty: bool = True):
     """The goal and rest as a stiff penalty (Crocoddyl's "constraint"; not for a solver that
     imposes it), and the residual vibration energy (quadratic about p = 0 with the goal's
     H_p)."""
@@ -174,7 +174,7 @@ def _terminal_costs(crocoddyl, state, system, spec: dict, nu: int, goal_penalty:
     return terminal
 
 
-def _initial_guess(spec: dict, system, x0, nu):
+def initial_guess(spec: dict, system, x0, nu):
     """The same guess as Drake's and planner's ``linear``: the active coordinates straight from
     start to goal with their constant rates, the passive ones held at their start, zero
     controls. (From the start state held, FDDP took 2-30x longer and, with RK4 on P1, found a
@@ -202,7 +202,7 @@ def solve(spec: dict, repeats: int = 5, integrator: str = "rk4") -> dict:
     N = int(spec["intervals"])
     times, converged = [], False
     for _ in range(max(1, repeats)):
-        xs, us = _initial_guess(spec, system, x0, nu)
+        xs, us = initial_guess(spec, system, x0, nu)
         start = time.perf_counter()
         converged = solver.solve(xs, us, 1000, False)
         times.append(time.perf_counter() - start)

@@ -18,11 +18,11 @@ import time
 import numpy as np
 
 from planner.bench.peer_crocoddyl import (
-    _actuation,
-    _initial_guess,
-    _running_costs,
-    _system,
-    _terminal_costs,
+    actuation_model,
+    initial_guess,
+    running_costs,
+    system_of,
+    terminal_costs,
 )
 
 MAX_ITERATIONS = 300
@@ -38,12 +38,12 @@ SETTINGS = {"defaults": {},
 def build(spec: dict):
     import crocoddyl
 
-    system = _system(spec)
+    system = system_of(spec)
     model = system.model
     nv = model.nv
     P, Q = system.passive_index, system.active_index
     state = crocoddyl.StateMultibody(model)
-    actuation, nu, how = _actuation(crocoddyl, state, system, boxed=False)
+    actuation, nu, how = actuation_model(crocoddyl, state, system, boxed=False)
     T, N = float(spec["duration"]), int(spec["intervals"])
 
     def control_index(i):
@@ -64,10 +64,10 @@ def build(spec: dict):
     goal.addConstraint("goal", crocoddyl.ConstraintModelResidual(
         state, crocoddyl.ResidualModelState(state, x_goal, nu), -free, free))
     running = crocoddyl.DifferentialActionModelFreeFwdDynamics(
-        state, actuation, _running_costs(crocoddyl, state, system, spec["objective"], nu,
+        state, actuation, running_costs(crocoddyl, state, system, spec["objective"], nu,
                                          control_index), limits)
     terminal = crocoddyl.DifferentialActionModelFreeFwdDynamics(
-        state, actuation, _terminal_costs(crocoddyl, state, system, spec, nu, goal_penalty=False),
+        state, actuation, terminal_costs(crocoddyl, state, system, spec, nu, goal_penalty=False),
         goal)
     step = crocoddyl.RKType.four
     running_model = crocoddyl.IntegratedActionModelRK(running, step, T / N)
@@ -99,7 +99,7 @@ def solve(spec: dict, repeats: int = 5) -> dict:
             setattr(solver, key, value)
         times, converged = [], False
         for _ in range(max(1, repeats)):
-            xs, us = _initial_guess(spec, system, x0, nu)
+            xs, us = initial_guess(spec, system, x0, nu)
             start = time.perf_counter()
             converged = solver.solve(xs, us, MAX_ITERATIONS, False)
             times.append(time.perf_counter() - start)
