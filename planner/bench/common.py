@@ -56,11 +56,13 @@ def _wait_for_background_compiles(cache: Path, timeout: float = 900.0) -> float 
 
 
 class Uncached(dict):
-    """A warm-start cache that keeps nothing (``Problem(cache=Uncached())``): every repeat
-    computes its warm start from scratch, the reactionless path included."""
+    """A problem's cache that keeps no warm start (``Problem(cache=Uncached())``): every repeat
+    computes its warm start from scratch, the reactionless path included; what the gate keeps
+    by task (the baseline's replay, timed with the replay) it still keeps."""
 
     def __setitem__(self, key, value) -> None:
-        pass
+        if not (isinstance(key, tuple) and key and key[0] == "reactionless"):
+            super().__setitem__(key, value)
 
 
 TIMING_LINE = re.compile(r"^\s*(\S[^.:]*?)\.*:\s+[\d.]+ \(sys:\s+[\d.]+ wall:\s+([\d.]+)\)")

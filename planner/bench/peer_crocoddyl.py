@@ -37,12 +37,10 @@ def system_of(spec: dict):
     return build_system(case_from_dict({"name": spec["name"], "model": model}))
 
 
-def actuation_model(crocoddyl, state, system, boxed: bool = True):
-    """``boxed``: a free base as full actuation with zero-width bounds on its controls (for
-    BoxFDDP); else, like a spring-damper base, the Python model with active controls only."""
+def actuation_model(crocoddyl, state, system):
     nv = system.model.nv
     P, Q = system.passive_index, system.active_index
-    if boxed and not np.any(system.stiffness) and not np.any(system.damping):
+    if not np.any(system.stiffness) and not np.any(system.damping):
         how = "full actuation, passive controls boxed to 0"
         return crocoddyl.ActuationModelFull(state), nv, how
 
@@ -71,9 +69,7 @@ def actuation_model(crocoddyl, state, system, boxed: bool = True):
         def commands(self, data, x, tau):
             data.u[:] = tau[Q]
 
-    return PassiveSprings(), len(Q), "Python actuation model with the base spring-damper" \
-        if np.any(system.stiffness) or np.any(system.damping) else \
-        "Python actuation model, the active joints only"
+    return PassiveSprings(), len(Q), "Python actuation model with the base spring-damper"
 
 
 def build(spec: dict, integrator: str = "rk4"):

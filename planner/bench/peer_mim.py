@@ -43,7 +43,7 @@ def build(spec: dict):
     nv = model.nv
     P, Q = system.passive_index, system.active_index
     state = crocoddyl.StateMultibody(model)
-    actuation, nu, how = actuation_model(crocoddyl, state, system, boxed=False)
+    actuation, nu, how = actuation_model(crocoddyl, state, system)
     T, N = float(spec["duration"]), int(spec["intervals"])
 
     def control_index(i):

@@ -55,6 +55,7 @@ from planner.jsonio import dumps
 from planner.model.urdf import build_system
 from planner.ocp.costs import objective_on_replay
 from planner.ocp.pipeline import Problem, solve
+from planner.ocp.plan import VERIFIED
 from planner.ocp.problem import build_problem
 from planner.replay.simulate import replay_motion, torque_replay
 
@@ -187,6 +188,7 @@ def planner_entry(path: Path, repeats: int, mesh=None, overrides=None) -> dict:
     and IPOPT, the replay timed apart."""
     first_wall, first, error = fresh_process(["-c", _PLANNER_FIRST, str(path), *(overrides or [])])
     built = Problem(load_case(path, overrides), mesh=mesh, cache=Uncached())
+    built.nlp.settle()  # every repeat on the same (compiled) code
     plans = [built.solve() for _ in range(repeats)]
     times = [plan.warm_start["time_s"] + plan.solve_time_s for plan in plans]
     plan, transcription = plans[-1], built.transcription
@@ -305,7 +307,7 @@ def run(out_dir: str | Path = "results", repeats: int = REPEATS, root: Path | No
 
         raise InputError(f"peer(s) not installed: {', '.join(missing)}; install the optional "
                          "extra with pip install -e '.[peers]'", field="bench peers")
-    results = {"machine": _machine(), "problems": {}}
+    results = {"machine": _machine(), "repeats": repeats, "problems": {}}
     with temporary_directory() as tmp:  # removed also by an interrupt
         for label, rel in PROBLEMS.items():
             path = root / rel
@@ -392,7 +394,8 @@ def markdown(results: dict) -> str:
         f"drake {m.get('drake')}.",
         "",
         "**first** = a fresh process with no cache (imports, model, derivative generation or "
-        f"compilation, solve); **repeat** = median of {REPEATS} solves of the built problem "
+        f"compilation, solve); **repeat** = median of {results.get('repeats', REPEATS)} solves "
+        "of the built problem "
         "from the same fresh initial guess, never an earlier solution (planner: its case's "
         "warm start computed from scratch in every repeat, the reactionless path included, "
         "then IPOPT; its replay timed apart, below each table; Crocoddyl, mim-solvers and "
@@ -504,7 +507,7 @@ def _targets(results: dict) -> list[str]:
            "the replay verifies (the first passing grid where 50 intervals does not verify); "
            "faster than each peer on the same grid by "
            + ", ".join(f"{factor:g}x ({peer})" for peer, factor in PEER_FACTORS.items())
-           + " (Drake: where it converges); planner's optimum at least as good as each "
+           + " (where the peer converges); planner's optimum at least as good as each "
            "peer's, both evaluated on the replay. Where a Crocoddyl plan fails the replay "
            "check planner's plans pass (its base trajectory further from the replay than the "
            "case's `solver.replay_tolerance`), the speed target is also judged where that "
@@ -519,23 +522,20 @@ def _targets(results: dict) -> list[str]:
         repeat = statistics.median(reference["repeat_s"])
         ours = reference.get("replay", {}).get("objective_on_replay")
         target = PLANNER_TARGETS.get(label)
-        verified = reference["status"] == "optimal"
+        verified = reference["status"] in VERIFIED
+        verdict = "" if target is None else (
+            f" (target {target * 1e3:g} ms, verified): {_verdict(repeat <= target and verified)}")
         out.append(f"- {label}: {reference['tool']} repeat {repeat * 1e3:.1f} ms, "
-                   f"{reference['status']} (target {target * 1e3:g} ms, verified): "
-                   f"{_verdict(repeat <= target and verified)}; first solve "
-                   f"{entry['planner']['first_s']:.2f} s")
+                   f"{reference['status']}{verdict}; first solve {reference['first_s']:.2f} s")
         for peer, factor in PEER_FACTORS.items():
             e = entry.get(peer)
             if e is None or "error" in e:
                 continue
             ratio = statistics.median(e["repeat_s"]) / repeat
-            converged = e.get("success", True)
             speed = (f"{ratio:.3g}x faster (target {factor:g}x): {_verdict(ratio >= factor)}"
-                     if peer != "drake" or converged else
-                     f"{ratio:.3g}x faster; the target does not apply (Drake did not converge: "
-                     f"{e['status']})")
-            if peer != "drake" and not converged:
-                speed += f" (it did not converge: {e['status']})"
+                     if e.get("success", True) else
+                     f"{ratio:.3g}x faster; the target does not apply ({e['tool']} did not "
+                     f"converge: {e['status']})")
             theirs = e.get("replay", {}).get("objective_on_replay")
             if ours is None or theirs is None:
                 out.append(f"  - vs {e['tool']}: {speed}; no replayed objective to compare")

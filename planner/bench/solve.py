@@ -5,8 +5,9 @@
   wall time measured outside the process.
 - **repeat solve**: the same built NLP in one process, a fresh warm start each time (never the
   previous solution): median of ``repeats`` of (warm start + IPOPT); IPOPT alone and the replay
-  are reported too. The reactionless path a warm start starts from is computed once per problem
-  (the first repeat pays it; ``warm_start_first_s``).
+  are reported too. The warm start is computed from scratch in every repeat, the reactionless
+  path included; a background compile of the derivatives is waited for first (all repeats on
+  compiled code).
 - **warm starts**: iterations of each warm start (reactionless, linear, none) per case.
 - **grid sweep**: the reference planar case over 25 ... 400 intervals: time per iteration.
 - **per-iteration cost**: P1, P2, P3 (Hermite-Simpson) and a real arm on a 6-DOF base, 25 ...
@@ -68,6 +69,7 @@ def repeat_solves(case_path: Path, kinds=WARM_STARTS, repeats: int = 5,
     on ``mesh`` (the verified one; None: the case's first grid); the replay of each solve is
     timed apart."""
     built = Problem(load_case(case_path), mesh=mesh, cache=Uncached())
+    built.nlp.settle()  # every repeat on the same (compiled) code
     nlp = built.nlp
     out = {"intervals": nlp.transcription.intervals, "method": nlp.transcription.name,
            "build_s": nlp.build_time, "compiled": nlp.compiled, "warm_starts": {}}
@@ -170,6 +172,7 @@ def iteration_profile(case_path: Path, overrides: list[str], intervals: int) -> 
         log = Path(tmp) / "ipopt.txt"
         built = Problem(case, ipopt={"print_timing_statistics": "yes", "output_file": str(log),
                                      "file_print_level": 3, "max_iter": PROFILE_ITERATIONS})
+        built.nlp.settle()
         plan = built.solve()
         timing = ipopt_timing(log.read_text())
     stats = plan.solver_stats
@@ -215,6 +218,7 @@ def ablation(case_path: Path) -> dict:
     out = {"intervals": None, "variants": {}}
     for name, options in VARIANTS.items():
         built = Problem(case, **options)
+        built.nlp.settle()
         out["intervals"] = built.transcription.intervals
         if "conserve_momentum" in options and not conserved_components(built.problem):
             continue
@@ -323,9 +327,8 @@ def markdown(results: dict, quick: bool) -> str:
         "(compile); `auto` compiles in the background, next section), warm start, IPOPT, "
         "replay). "
         "**repeat** = the same built NLP on the verified mesh (N) with a fresh default warm "
-        "start (median; warm start + IPOPT; the "
-        "reactionless path it starts from is computed once per problem, in the first repeat; "
-        "the replay is "
+        "start (median; warm start + IPOPT; the warm start computed from scratch in every "
+        "repeat, the reactionless path included; the derivatives compiled; the replay is "
         "listed apart). Iterations and status are IPOPT's and the replay's verdict.",
         "",
         "| case | N | first [s] | repeat [s] | IPOPT [s] | iterations | ms/iteration "
@@ -501,7 +504,8 @@ def _profile_section(results: dict) -> list[str]:
              "iterations (P2 converges in fewer), milliseconds per iteration from IPOPT's own "
              "timing statistics: **factorization** = MUMPS's numeric LDL^T of the KKT system "
              "(the augmented system's solves less their back-solves and symbolic analysis), "
-             "**back-solves**, **analysis** (MUMPS's ordering, once per solve), **callbacks** "
+             "**back-solves**, **analysis** (MUMPS's ordering and symbolic factorization, "
+             "once per solve, spread over its iterations), **callbacks** "
              "= objective, constraints, Jacobian and Hessian evaluations, **rest** = IPOPT's "
              "own vector work. **per interval** = total / N (flat = linear in N).", "",
              "| problem | N | variables | constraints | iterations | total [ms] | "

@@ -53,8 +53,9 @@ def mapped(function: ca.Function, K: int, work: float | None = None) -> ca.Funct
 def maybe_compiled(functions: list[ca.Function], setting: bool | str, *, name: str, label: str,
                    quiet: bool) -> tuple[list[ca.Function], bool, list | None]:
     """The per-point derivative functions, compiled to C when asked (``compile: true``), or with
-    ``auto`` when already cached or large; whether they were; and, where ``auto`` left a large
-    set interpreted for now, the libraries a background compile is writing (None otherwise).
+    ``auto`` when already cached (or large, where nothing may run in the background); whether
+    they were; and, where ``auto`` left a set interpreted for now, the libraries a background
+    compile is writing (None otherwise).
 
     ``auto`` on an uncached set compiles in the background where that is allowed
     (``codegen.background_allowed``): the first solve runs interpreted (P3: 25.6 ms per

@@ -455,6 +455,21 @@ class CollocationNLP:
         self.solver = self._solver(self.quiet, cold=False)
         return True
 
+    def settle(self, timeout: float = 900.0) -> bool:
+        """Wait (at most ``timeout`` s) for the background compile of this NLP's derivatives
+        and swap it in: what a benchmark does before timing repeats, so that they all run the
+        same code; whether the compiled library is in use."""
+        from planner import codegen
+
+        end = time.monotonic() + timeout
+        while self._pending and time.monotonic() < end:
+            if self.upgrade():
+                break
+            if any(codegen.failed_path(library).exists() for library in self._pending):
+                break
+            time.sleep(0.2)
+        return self.compiled
+
     def _derivative_functions(self, compiled: list[ca.Function]) -> dict:
         """``jac_g`` and ``hess_lag`` over the per-point functions ``compiled`` (the scatter
         matrices are computed once, reused by ``upgrade``)."""

@@ -47,12 +47,13 @@ def warm_start(problem: PlanningProblem, transcription: Transcription, spec, q_g
     key = ("reactionless", spec.null_space, spec.gain, T,
            *(np.asarray(v, dtype=float).tobytes() for v in
              (problem.q_start, q_goal, problem.p_start, problem.pd_start)))
-    if key not in cache:
+    entry = cache.get(key)
+    if entry is None:
         law = reactionless_path(problem.system, problem.q_start, q_goal, problem.p_start, T,
                                 null_space=spec.null_space, gain=spec.gain,
                                 integrator="cvodes", samples=PATH_SAMPLES)
-        cache[key] = (law, passive_motion(problem, law.path, T))
-    law, passive = cache[key]
+        entry = cache[key] = (law, passive_motion(problem, law.path, T))
+    law, passive = entry
     info.update({"gain": spec.gain, **law.describe()})
     return fill_passive(problem, transcription, law.path, T, passive), info
 
@@ -73,7 +74,7 @@ def linear_guess(problem: PlanningProblem, transcription: Transcription, q_goal,
 
 
 ROLLOUT_STEPS = 100  # RK4 steps over T at the least
-ROLLOUT_PHASE = 0.25  # rad of the fastest passive oscillation per step at the most
+ROLLOUT_PHASE = 0.25  # the fastest passive mode's |eigenvalue| x step, at the most
 
 
 class PassiveRollout(PerSystem):
@@ -99,22 +100,26 @@ class PassiveRollout(PerSystem):
         self._folds: dict[int, ca.Function] = {}
 
     def steps(self, y0: np.ndarray, q0: np.ndarray, T: float) -> int:
-        """RK4 steps over T: ``ROLLOUT_STEPS``, or more where the passive coordinates' fastest
-        free oscillation at the start (stiffness only) would turn more than
-        ``ROLLOUT_PHASE`` per step."""
+        """RK4 steps over T: ``ROLLOUT_STEPS``, or more where the fastest mode of the passive
+        spring-damper at the start (the largest |eigenvalue| of [[0, E], [-H_p^-1 K,
+        -H_p^-1 D]]) would turn more than ``ROLLOUT_PHASE`` per step (RK4 is stable to 2.8)."""
         system, m = self.system, self.system.m
-        if not np.any(system.stiffness):
+        K, D = system.stiffness, system.damping
+        if not np.any(K) and not np.any(D):
             return ROLLOUT_STEPS
         M = NumericDynamics(system).mass_matrix(system.full_configuration(y0[:m], q0))
         H_p = M[np.ix_(system.passive_index, system.passive_index)]
-        omega = float(np.sqrt(max(0.0, *np.real(np.linalg.eigvals(
-            np.linalg.solve(H_p, system.stiffness))))))
-        return max(ROLLOUT_STEPS, int(np.ceil(T * omega / ROLLOUT_PHASE)))
+        linear = np.block([[np.zeros((m, m)), np.eye(m)],
+                           [-np.linalg.solve(H_p, K), -np.linalg.solve(H_p, D)]])
+        fastest = float(np.abs(np.linalg.eigvals(linear)).max())
+        return max(ROLLOUT_STEPS, int(np.ceil(T * fastest / ROLLOUT_PHASE)))
 
     def __call__(self, y0: np.ndarray, path, T: float) -> np.ndarray:
         """y = [p; p'] at ``steps(T) + 1`` equally spaced times over [0, T] (rows)."""
         S = self.steps(y0, path(np.zeros(1))[0][0], T)
         if S not in self._folds:
+            if len(self._folds) >= 8:  # a sweep of durations: keep the last few step counts
+                self._folds.pop(next(iter(self._folds)))
             self._folds[S] = self.step.mapaccum("rollout", S)
         t = np.linspace(0.0, T, S + 1)
         nodes = np.concatenate([t, 0.5 * (t[:-1] + t[1:])])

@@ -16,9 +16,10 @@ over a CasADi right-hand side, at ``FLOW_RTOL``), so both see the same end and t
 ``integrator="dopri5"`` is the reference it is tested against (numpy SVD projector, at
 ``LAW_RTOL``). ``REACH_TOLERANCE`` is above the law's error: the reference's integration error at
 ``LAW_RTOL`` is at most 6e-11 rad over problems/ (against rtol 1e-13), the flow's end is within
-1.1e-7 rad of the reference's there; and on ``planar_3r_reactionless``, whose goal a constant xi
-reaches along the attitude-only null space, this steering law stops 1.12e-6 rad away at every
-rtol from 1e-8 to 1e-12: the nonholonomic constraint, not the integration (its distance from
+3.0e-6 rad of the reference's there (ur10_mast, whose law stalls 1.2 rad short; 4e-7
+elsewhere); and on ``planar_3r_reactionless``, whose goal a constant xi reaches along the
+attitude-only null space, this steering law stops 1.12e-6 rad away at every rtol from 1e-8 to
+1e-12: the nonholonomic constraint, not the integration (its distance from
 the goal lies along the constrained direction).
 """
 
@@ -231,7 +232,7 @@ class ReactionlessFlow(PerSystem):
     def integrator(self, kind: str):
         """(x0 = q_start, p = [p_start; q_goal]) -> xf: q at ``flow_grid()``, one column each."""
         if kind not in self._integrators:
-            import casadi as ca  # here: the numeric theory layer loads without CasADi
+            import casadi as ca
 
             from planner.model.symbolic import EquationsOfMotion
             system, eq = self.system, EquationsOfMotion.of(self.system)
@@ -244,7 +245,8 @@ class ReactionlessFlow(PerSystem):
             else:
                 A = H_pq
             AAt = ca.mtimes(A, A.T)
-            damped = AAt + DAMPING * ca.trace(AAt) * ca.SX.eye(A.shape[0])
+            damping = ca.fmax(DAMPING * ca.trace(AAt), 1e-300)  # A = 0: all directions free
+            damped = AAt + damping * ca.SX.eye(A.shape[0])
             step = q_goal - q
             rate = step - ca.mtimes(A.T, ca.solve(damped, ca.mtimes(A, step)))
             self._rates[kind] = ca.Function("rate", [q, ca.vertcat(p_start, q_goal)], [rate])
@@ -286,6 +288,22 @@ def _by_arc_length(sigma: np.ndarray, points: np.ndarray, rates, count: int) -> 
             + (-2 * u**3 + 3 * u**2) * points[i + 1] + (u**3 - u**2) * h * d1)
 
 
+def _flow(system, kind: str, q_start, p_start, q_goal):
+    """The flow's points on ``flow_grid()`` (columns) and its rates at some of them, or None
+    where CVODES fails or returns non-finite values (the caller then integrates the
+    reference)."""
+    flow = ReactionlessFlow.of(system)
+    parameters = np.concatenate([p_start, q_goal])
+    try:
+        points = np.array(flow.integrator(kind)(x0=q_start, p=parameters)["xf"])
+    except RuntimeError:
+        return None
+    if not np.all(np.isfinite(points)):
+        return None
+    rate = flow.rates(kind)
+    return points, lambda at: np.array(rate(points[:, at], parameters)).T
+
+
 def reactionless_path(system, q_start, q_goal, p_start, duration: float, *,
                       null_space: str | None = None, gain: float = 2.0,
                       rtol: float = LAW_RTOL, integrator: str = "cvodes",
@@ -293,11 +311,17 @@ def reactionless_path(system, q_start, q_goal, p_start, duration: float, *,
     """Integrate (30) toward the goal; finish straight if it stalls (see the module docstring).
 
     ``integrator``: "cvodes" (``ReactionlessFlow``, at ``FLOW_RTOL``: what the warm start and
-    ``planner compare`` run) or "dopri5" (numpy, SVD projector, at ``rtol``: the reference; the
-    two paths agree to 2e-5 rad on every library case, tested)."""
+    ``planner compare`` run; ``rtol`` unused; the reference where CVODES fails) or "dopri5"
+    (numpy, SVD projector, at ``rtol``: the reference; the two end within 3.0e-6 rad and their
+    paths within 1.2e-4 rad on every library case, tested). ``gain`` only scales the
+    pseudo-time: the path is the same for every gain."""
     kind = null_space or default_null_space(system)
     if kind == "attitude" and not system.attitude_null_space_defined:
         raise ValueError("the attitude-only null space needs a free base with rotation dofs")
+    if integrator not in ("cvodes", "dopri5"):
+        raise ValueError(f"integrator: cvodes or dopri5, not {integrator!r}")
+    if samples is not None and samples < 2:
+        raise ValueError("samples: at least 2")
     q_start, q_goal = np.asarray(q_start, float), np.asarray(q_goal, float)
     p_start = np.asarray(p_start, float)
     distance = float(np.linalg.norm(q_goal - q_start))
@@ -306,14 +330,11 @@ def reactionless_path(system, q_start, q_goal, p_start, duration: float, *,
     if moves and integrator == "cvodes" and not fm.null_space(
             coupling(system, NumericDynamics(system), p_start, q_start, kind)).dimension:
         samples, end = np.array([q_start, q_start]), q_start.copy()  # no null space to move in
-    elif moves and integrator == "cvodes":
-        flow = ReactionlessFlow.of(system)
-        parameters = np.concatenate([p_start, q_goal])
-        points = np.array(flow.integrator(kind)(x0=q_start, p=parameters)["xf"])
-        rate = flow.rates(kind)
+    elif moves and integrator == "cvodes" and (flow := _flow(system, kind, q_start, p_start,
+                                                             q_goal)) is not None:
+        points, rate = flow
         end = points[:, -1].copy()
-        samples = _by_arc_length(flow_grid(), points.T,
-                                 lambda at: np.array(rate(points[:, at], parameters)).T, count)
+        samples = _by_arc_length(flow_grid(), points.T, rate, count)
     elif moves:
         dyn = NumericDynamics(system)
 

@@ -41,10 +41,10 @@ def test_targets_are_judged_on_the_numbers():
            "0.036 vs 0.08: met" in targets
     assert "vs crocoddyl-euler: 1.5x faster (target 1x): met; optimum on the replay " \
            "0.036 vs 0.03: **missed**" in targets
-    assert "vs mim-csqp: 15x faster (target 3x): met (it did not converge: not converged)" \
-        in targets
+    assert "vs mim-csqp: 15x faster; the target does not apply (mim-csqp did not converge: " \
+           "not converged)" in targets
     assert "vs drake: 150x faster (target 100x): met" in targets
-    assert "the target does not apply (Drake did not converge: Max iteration exceeded)" in targets
+    assert "the target does not apply (drake did not converge: Max iteration exceeded)" in targets
 
 
 def test_an_unverified_plan_misses_the_speed_target():

@@ -59,11 +59,12 @@ def test_the_passive_motion_is_the_passive_dynamics_under_the_path(name):
     assert np.abs(got - expected).max() <= PASSIVE_ERROR[name] * scale
 
 
-@pytest.mark.parametrize("name", ["planar_3r", "spatial_7dof", "flexible_2r"])
+@pytest.mark.parametrize("name", ["planar_3r", "spatial_7dof", "flexible_2r",
+                                  "flexible_arm_2link"])
 def test_the_flow_rate_is_the_null_space_projection(name):
     """At random configurations, the flow's right-hand side (damped projector in CasADi) equals
-    (E - A^+ A)(q_goal - q) with the SVD's projector (numpy, Pinocchio's mass matrix) to 1e-9
-    of |q_goal - q| (measured <= 3.6e-11)."""
+    (E - A^+ A)(q_goal - q) with the SVD's projector (numpy, Pinocchio's mass matrix) to 1e-10
+    of |q_goal - q| (measured <= 3.6e-11; flexible_arm_2link: an empty null space, rate 0)."""
     problem = _problem(CASES[name])
     system = problem.system
     kind = default_null_space(system)
@@ -76,4 +77,18 @@ def test_the_flow_rate_is_the_null_space_projection(name):
         step = q_goal - q
         expected = null_space_projector(system, dyn, problem.p_start, q, kind) @ step
         got = np.array(rate(q, np.concatenate([problem.p_start, q_goal]))).ravel()
-        assert np.abs(got - expected).max() <= 1e-9 * np.linalg.norm(step)
+        assert np.abs(got - expected).max() <= 1e-10 * np.linalg.norm(step)
+
+
+def test_repeats_without_a_warm_start_cache_compute_it_again():
+    """``Uncached`` (the benchmarks' repeats): the warm start is computed in every solve, the
+    gate's own cache still works, and the plans are the same."""
+    from planner.bench.common import Uncached
+    from planner.ocp.pipeline import Problem
+
+    cache = Uncached()
+    built = Problem(load_case(CASES["flexible_2r"]), cache=cache)
+    first, second = built.solve(), built.solve()
+    assert not any(key[0] == "reactionless" for key in cache)
+    assert first.status == second.status == "optimal"
+    assert first.objective["total"] == second.objective["total"]

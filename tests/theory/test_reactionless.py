@@ -36,15 +36,15 @@ LIBRARY = sorted(p for p in PROBLEMS.rglob("*.yaml")
 def test_the_flow_agrees_with_the_reference(path):
     """The law as the warm start and compare run it (CVODES over a CasADi right-hand side,
     damped projector, FLOW_RTOL; 100 spline samples) against the reference (dopri5 over numpy
-    SVDs at LAW_RTOL, 400 samples): the same verdict, ends within 1e-5 (measured <= 3.0e-6,
-    ur10_mast; <= 4e-7 elsewhere), paths within 5e-4 rad (measured <= 1.2e-4, kinova: the
+    SVDs at LAW_RTOL, 400 samples): the same verdict, ends within 6e-6 (measured <= 3.0e-6,
+    ur10_mast; <= 4e-7 elsewhere), paths within 3e-4 rad (measured <= 1.2e-4, kinova: the
     100-sample spline)."""
     flow = _law(path, integrator="cvodes", samples=PATH_SAMPLES)
     reference = _law(path)
     assert flow.reached == reference.reached
-    assert np.abs(flow.end - reference.end).max() < 1e-5
+    assert np.abs(flow.end - reference.end).max() < 6e-6
     t = np.linspace(0.0, reference.path.duration, 200)
-    assert np.abs(flow.path(t)[0] - reference.path(t)[0]).max() < 5e-4
+    assert np.abs(flow.path(t)[0] - reference.path(t)[0]).max() < 3e-4
 
 
 @pytest.mark.parametrize("name", list(REACHABLE))
