@@ -50,6 +50,7 @@ import numpy as np
 
 from planner.bench.common import Uncached, fresh_process, machine
 from planner.case import load_case
+from planner.compare import limit_violations
 from planner.interrupts import temporary_directory, write_text
 from planner.jsonio import dumps
 from planner.model.urdf import build_system
@@ -284,7 +285,9 @@ def replay_peer(problem, result: dict) -> dict:
                               system.full_configuration(problem.pd_start, result["qd"][0]), t)
     metrics = replay.metrics(system, float(np.abs(np.asarray(result["q"])[-1]
                                                   - problem.q_goal).max()))
+    limits = limit_violations(problem, replay.fine)
     return {"objective_on_replay": objective_on_replay(problem, replay)["total"],
+            "limit_excess": {kind: limits[kind]["excess"] for kind in ("position", "velocity")},
             "replay_deviation": deviation,
             "base_attitude_change": metrics["base_attitude_change"],
             "residual_vibration_energy": metrics["residual_vibration_energy"],
@@ -484,10 +487,26 @@ def _refined_target(e: dict, refined: dict, tolerance, repeat: float, ours, fact
             "" if found else ": no correct plan of this peer to compare with")
     ratio = statistics.median(refined["repeat_s"]) / repeat
     theirs = refined.get("replay", {}).get("objective_on_replay")
-    optimum = "" if ours is None or theirs is None else (
-        f"; optimum on the replay {ours:.5g} vs {theirs:.5g}: {_verdict(ours <= theirs)}")
+    optimum = "" if ours is None or theirs is None else f"; {_optimum(ours, refined)}"
     return (f"    - {failing}; on the grid where it passes (N = {refined['intervals']}): "
             f"{ratio:.3g}x faster (target {factor:g}x): {_verdict(ratio >= factor)}{optimum}")
+
+
+def _optimum(ours, e: dict) -> str:
+    """planner's optimum against a peer's, both on the replay; not comparable where the peer's
+    motion leaves the joint position or velocity limits planner's plans keep (the peers'
+    problems have none)."""
+    replay = e.get("replay", {})
+    theirs = replay.get("objective_on_replay")
+    if ours is None or theirs is None:
+        return "no replayed objective to compare"
+    text = f"optimum on the replay {ours:.5g} vs {theirs:.5g}"
+    excess = {kind: value for kind, value in replay.get("limit_excess", {}).items() if value > 0}
+    if excess:
+        left = ", ".join(f"the joint {kind} limits by {value:.3g}"
+                         for kind, value in excess.items())
+        return f"{text}: does not apply (its motion leaves {left})"
+    return f"{text}: {_verdict(ours <= theirs)}"
 
 
 def _with_refined(peers) -> list[str]:
@@ -536,12 +555,7 @@ def _targets(results: dict) -> list[str]:
                      if e.get("success", True) else
                      f"{ratio:.3g}x faster; the target does not apply ({e['tool']} did not "
                      f"converge: {e['status']})")
-            theirs = e.get("replay", {}).get("objective_on_replay")
-            if ours is None or theirs is None:
-                out.append(f"  - vs {e['tool']}: {speed}; no replayed objective to compare")
-            else:
-                out.append(f"  - vs {e['tool']}: {speed}; optimum on the replay {ours:.5g} vs "
-                           f"{theirs:.5g}: {_verdict(ours <= theirs)}")
+            out.append(f"  - vs {e['tool']}: {speed}; {_optimum(ours, e)}")
             refined = entry.get(f"{peer}-refined")
             if refined is not None:
                 out.append(_refined_target(e, refined, entry.get("replay_tolerance"), repeat,

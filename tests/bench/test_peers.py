@@ -205,3 +205,16 @@ def test_a_peer_failing_on_a_finer_grid_is_reported_not_raised(monkeypatch, tmp_
                                       tmp_path, 3)
     assert [r["intervals"] for r in failed["sweep"]] == [100, 200]
     assert failed["error"] == "the solve on 400 intervals failed (diverged)"
+
+
+def test_a_peer_leaving_the_joint_limits_is_not_compared_on_its_optimum():
+    """The peers' problems have no joint position or velocity limits: a peer motion that leaves
+    them (on its replay) may find a lower J that no plan within the limits has."""
+    results = _results()
+    p1 = results["problems"]["P1"]
+    p1["mim-csqp"]["success"] = True
+    p1["mim-csqp"]["replay"]["limit_excess"] = {"position": 0.21, "velocity": 0.0}
+    p1["mim-csqp"]["replay"]["objective_on_replay"] = 0.034
+    targets = markdown(results)
+    assert "optimum on the replay 0.036 vs 0.034: does not apply (its motion leaves the joint " \
+           "position limits by 0.21)" in targets
