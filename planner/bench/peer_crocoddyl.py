@@ -195,33 +195,35 @@ def solve(spec: dict, repeats: int = 5, integrator: str = "rk4") -> dict:
     system, problem, x0, nu, how = build(spec, integrator)
     solver = crocoddyl.SolverBoxFDDP(problem)
     build_s = time.perf_counter() - start
-    N = int(spec["intervals"])
     times, converged = [], False
     for _ in range(max(1, repeats)):
         xs, us = initial_guess(spec, system, x0, nu)
         start = time.perf_counter()
         converged = solver.solve(xs, us, 1000, False)
         times.append(time.perf_counter() - start)
+    return {"peer": f"crocoddyl-boxfddp-{integrator}",
+            "version": getattr(crocoddyl, "__version__", "?"),
+            **shooting_result(spec, system, solver, nu, converged), "build_s": build_s,
+            "solve_s": times,
+            "notes": f"{how}; the active goal and rest as a terminal penalty (weight "
+                     f"{GOAL_WEIGHT:g}); {integrator} integration on the planner's grid"}
+
+
+def shooting_result(spec: dict, system, solver, nu: int, converged: bool) -> dict:
+    """A shooting solver's plan as the peers report it: status, iterations, cost, and the knot
+    trajectory (times, q, q', p, p', the zero-order-hold torques, the last repeated at T)."""
     nv = system.model.nv
     P, Q = system.passive_index, system.active_index
-    X = np.array(solver.xs)
-    U = np.array(solver.us)
+    X, U = np.array(solver.xs), np.array(solver.us)
     tau = U[:, Q] if nu == nv else U
-    tau = np.vstack([tau, tau[-1:]])  # zero-order hold: the last interval's torque at T
-    T = float(spec["duration"])
-    return {
-        "peer": f"crocoddyl-boxfddp-{integrator}",
-        "version": getattr(crocoddyl, "__version__", "?"),
-        "status": "converged" if converged else "not converged",
-        "success": bool(converged), "iterations": int(solver.iter),
-        "objective": float(solver.cost), "build_s": build_s, "solve_s": times,
-        "t": np.linspace(0.0, T, N + 1).tolist(),
-        "q": X[:, Q].tolist(), "qd": X[:, nv + Q].tolist(),
-        "p": X[:, P].tolist(), "pd": X[:, nv + P].tolist(), "tau": tau.tolist(),
-        "control": "zero-order hold",
-        "notes": f"{how}; the active goal and rest as a terminal penalty (weight "
-                 f"{GOAL_WEIGHT:g}); {integrator} integration on the planner's grid",
-    }
+    tau = np.vstack([tau, tau[-1:]])
+    T, N = float(spec["duration"]), int(spec["intervals"])
+    return {"status": "converged" if converged else "not converged",
+            "success": bool(converged), "iterations": int(solver.iter),
+            "objective": float(solver.cost), "t": np.linspace(0.0, T, N + 1).tolist(),
+            "q": X[:, Q].tolist(), "qd": X[:, nv + Q].tolist(),
+            "p": X[:, P].tolist(), "pd": X[:, nv + P].tolist(), "tau": tau.tolist(),
+            "control": "zero-order hold"}
 
 
 if __name__ == "__main__":

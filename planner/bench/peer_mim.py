@@ -21,6 +21,7 @@ from planner.bench.peer_crocoddyl import (
     actuation_model,
     initial_guess,
     running_costs,
+    shooting_result,
     system_of,
     terminal_costs,
 )
@@ -90,7 +91,6 @@ def solve(spec: dict, repeats: int = 5) -> dict:
     start = time.perf_counter()
     system, problem, x0, nu, how = build(spec)
     build_s = time.perf_counter() - start
-    N = int(spec["intervals"])
     setting = "defaults"
     for setting in SETTINGS:  # the defaults; where they do not converge, the merit search
         solver = mim_solvers.SolverCSQP(problem)
@@ -107,27 +107,12 @@ def solve(spec: dict, repeats: int = 5) -> dict:
                 break
         if converged:
             break
-    nv = system.model.nv
-    P, Q = system.passive_index, system.active_index
-    X, U = np.array(solver.xs), np.array(solver.us)
-    tau = U[:, Q] if nu == nv else U
-    tau = np.vstack([tau, tau[-1:]])  # zero-order hold: the last interval's torque at T
-    T = float(spec["duration"])
-    return {
-        "peer": "mim-csqp-rk4" if setting == "defaults" else f"mim-csqp-rk4 ({setting})",
-        "version": getattr(mim_solvers, "__version__", "?"),
-        "status": "converged" if converged else "not converged",
-        "success": bool(converged), "iterations": int(solver.iter),
-        "objective": float(solver.cost), "build_s": build_s, "solve_s": times,
-        "t": np.linspace(0.0, T, N + 1).tolist(),
-        "q": X[:, Q].tolist(), "qd": X[:, nv + Q].tolist(),
-        "p": X[:, P].tolist(), "pd": X[:, nv + P].tolist(), "tau": tau.tolist(),
-        "control": "zero-order hold",
-        "setting": setting,
-        "notes": f"{how}; torque limits and the terminal goal and rest as hard constraints; "
-                 f"rk4 integration on the planner's grid; CSQP {setting}",
-    }
-
+    return {"peer": "mim-csqp-rk4" if setting == "defaults" else f"mim-csqp-rk4 ({setting})",
+            "version": getattr(mim_solvers, "__version__", "?"),
+            **shooting_result(spec, system, solver, nu, converged), "build_s": build_s,
+            "solve_s": times, "setting": setting,
+            "notes": f"{how}; torque limits and the terminal goal and rest as hard "
+                     f"constraints; rk4 integration on the planner's grid; CSQP {setting}"}
 
 if __name__ == "__main__":
     reps = int(sys.argv[2]) if len(sys.argv) > 2 else 1
