@@ -18,6 +18,7 @@ from __future__ import annotations
 import json
 import sys
 import time
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -72,26 +73,52 @@ def actuation_model(crocoddyl, state, system):
     return PassiveSprings(), len(Q), "Python actuation model with the base spring-damper"
 
 
+@dataclass(frozen=True)
+class Shooting:
+    """What a Crocoddyl shooting problem of the spec is built on: the system, its state and
+    actuation models (``nu`` controls), the grid, the active joints' control columns and the
+    torque limits as control bounds (zero-width on a free base's passive controls)."""
+
+    system: object
+    state: object
+    actuation: object
+    nu: int
+    how: str
+    T: float
+    N: int
+    columns: list[int]  # column of u for active joint i
+    lower: np.ndarray
+    upper: np.ndarray
+
+    def control_index(self, i: int) -> int:
+        return self.columns[i]
+
+
+def shooting(crocoddyl, spec: dict) -> Shooting:
+    system = system_of(spec)
+    state = crocoddyl.StateMultibody(system.model)
+    actuation, nu, how = actuation_model(crocoddyl, state, system)
+    Q = system.active_index
+    columns = [int(Q[i]) if nu == system.model.nv else i for i in range(system.n)]
+    lower, upper = np.zeros(nu), np.zeros(nu)
+    lower[columns] = -np.asarray(spec["torque_limit"], dtype=float)
+    upper[columns] = np.asarray(spec["torque_limit"], dtype=float)
+    return Shooting(system, state, actuation, nu, how, float(spec["duration"]),
+                    int(spec["intervals"]), columns, lower, upper)
+
+
 def build(spec: dict, integrator: str = "rk4"):
     import crocoddyl
 
-    system = system_of(spec)
-    model = system.model
-    nv = model.nv
+    setup = shooting(crocoddyl, spec)
+    system, state, actuation, nu, how = (setup.system, setup.state, setup.actuation, setup.nu,
+                                         setup.how)
+    nv = system.model.nv
     P, Q = system.passive_index, system.active_index
-    state = crocoddyl.StateMultibody(model)
-    actuation, nu, how = actuation_model(crocoddyl, state, system)
-    T, N = float(spec["duration"]), int(spec["intervals"])
-
-    def control_index(i):  # column of u for active joint i
-        return Q[i] if nu == nv else i
-
-    running = running_costs(crocoddyl, state, system, spec["objective"], nu, control_index)
+    T, N, lower, upper = setup.T, setup.N, setup.lower, setup.upper
+    running = running_costs(crocoddyl, state, system, spec["objective"], nu,
+                            setup.control_index)
     terminal = terminal_costs(crocoddyl, state, system, spec, nu)
-    lower, upper = np.zeros(nu), np.zeros(nu)
-    for i in range(system.n):
-        lower[control_index(i)] = -spec["torque_limit"][i]
-        upper[control_index(i)] = spec["torque_limit"][i]
 
     def dynamics(costs):
         dam = crocoddyl.DifferentialActionModelFreeFwdDynamics(state, actuation, costs)

@@ -18,11 +18,10 @@ import time
 import numpy as np
 
 from planner.bench.peer_crocoddyl import (
-    actuation_model,
     initial_guess,
     running_costs,
+    shooting,
     shooting_result,
-    system_of,
     terminal_costs,
 )
 
@@ -39,21 +38,12 @@ SETTINGS = {"defaults": {},
 def build(spec: dict):
     import crocoddyl
 
-    system = system_of(spec)
-    model = system.model
-    nv = model.nv
+    setup = shooting(crocoddyl, spec)
+    system, state, actuation, nu, how = (setup.system, setup.state, setup.actuation, setup.nu,
+                                         setup.how)
+    nv = system.model.nv
     P, Q = system.passive_index, system.active_index
-    state = crocoddyl.StateMultibody(model)
-    actuation, nu, how = actuation_model(crocoddyl, state, system)
-    T, N = float(spec["duration"]), int(spec["intervals"])
-
-    def control_index(i):
-        return Q[i] if nu == nv else i
-
-    lower, upper = np.zeros(nu), np.zeros(nu)
-    for i in range(system.n):
-        lower[control_index(i)] = -spec["torque_limit"][i]
-        upper[control_index(i)] = spec["torque_limit"][i]
+    T, N, lower, upper = setup.T, setup.N, setup.lower, setup.upper
     limits = crocoddyl.ConstraintModelManager(state, nu)
     limits.addConstraint("torque_limits", crocoddyl.ConstraintModelResidual(
         state, crocoddyl.ResidualModelControl(state, nu), lower, upper))
@@ -66,7 +56,7 @@ def build(spec: dict):
         state, crocoddyl.ResidualModelState(state, x_goal, nu), -free, free))
     running = crocoddyl.DifferentialActionModelFreeFwdDynamics(
         state, actuation, running_costs(crocoddyl, state, system, spec["objective"], nu,
-                                         control_index), limits)
+                                         setup.control_index), limits)
     terminal = crocoddyl.DifferentialActionModelFreeFwdDynamics(
         state, actuation, terminal_costs(crocoddyl, state, system, spec, nu, goal_penalty=False),
         goal)
