@@ -484,14 +484,24 @@ class SolverSpec(Strict):
     replay_tolerance: float = Field(1e-4, gt=0.0)
     compile: bool | Literal["auto"] = "auto"  # per-point derivatives compiled to C
     derivatives: Literal["structured", "casadi"] = "structured"
+    backend: Literal["ipopt", "fatrop"] = "ipopt"
+    fatrop: dict[str, Any] = Field(default_factory=dict)
 
-    @field_validator("ipopt")
+    @field_validator("ipopt", "fatrop")
     @classmethod
     def _finite_options(cls, value: dict[str, Any]) -> dict[str, Any]:
         for key, option in value.items():
             if isinstance(option, float) and not np.isfinite(option):
                 raise FieldError("must be finite (no NaN or inf)", field=str(key))
         return value
+
+    @model_validator(mode="after")
+    def _options_of_the_backend(self) -> SolverSpec:
+        for backend in ("ipopt", "fatrop"):
+            if getattr(self, backend) and self.backend != backend:
+                raise FieldError(f"options for backend '{backend}', but the backend is "
+                                 f"'{self.backend}' (solver.backend)", field=backend)
+        return self
 
 
 class Case(Strict):

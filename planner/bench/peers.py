@@ -74,6 +74,9 @@ SLOW, SLOW_REPEATS = 1.0, 3  # s: a solve slower than this is timed on SLOW_REPE
 # the targets of the speed issue: planner's repeat at most this [s], and at least this many
 # times faster than each peer on the same grid
 PLANNER_TARGETS = {"P1": 0.030, "P2": 0.008, "P3": 0.3}
+FATROP = ["solver.backend=fatrop"]  # planner's structured backend, on the same grid
+PLANNER_ROWS = ("planner", "planner-refined", "planner-fatrop", "planner-hs",
+                "planner-hs-fatrop")
 PEER_FACTORS = {"crocoddyl-rk4": 10.0, "crocoddyl-euler": 1.0, "mim-csqp": 3.0,
                 "drake": 100.0}
 
@@ -193,7 +196,9 @@ def planner_entry(path: Path, repeats: int, mesh=None, overrides=None) -> dict:
     plans = [built.solve() for _ in range(repeats)]
     times = [plan.warm_start["time_s"] + plan.solve_time_s for plan in plans]
     plan, transcription = plans[-1], built.transcription
-    return {"tool": f"planner ({transcription.name}, N = {transcription.intervals})",
+    backend = built.nlp.backend_name
+    name = "planner" if backend == "ipopt" else f"planner with {backend}"
+    return {"tool": f"{name} ({transcription.name}, N = {transcription.intervals})",
             "first_s": first_wall,
             "first_status": (first or {}).get("status", error), "first": first or {},
             "repeat_s": times, "warm_start_s": [p.warm_start["time_s"] for p in plans],
@@ -314,24 +319,7 @@ def run(out_dir: str | Path = "results", repeats: int = REPEATS, root: Path | No
     with temporary_directory() as tmp:  # removed also by an interrupt
         for label, rel in PROBLEMS.items():
             path = root / rel
-            print(f"{label}: planner ...", flush=True)
-            entry = {"planner": planner_entry(path, repeats)}
-            plan = entry["planner"].pop("plan")
-            problem = plan.problem
-            entry["planner"]["replay"] = _planner_replay(plan)
-            if plan.status == "unverified":  # also on the mesh the gate refines it to
-                refined = solve(load_case(path), refine=True, quiet=True)
-                if refined.verified:
-                    print(f"{label}: planner at {refined.transcription.intervals} ...",
-                          flush=True)
-                    e = planner_entry(path, repeats, refined.transcription.mesh)
-                    e["replay"] = _planner_replay(e.pop("plan"))
-                    entry["planner-refined"] = e
-            if label == "P3":  # the speed target's variant: Hermite-Simpson, 50 intervals
-                print(f"{label}: planner, hermite-simpson on 50 intervals ...", flush=True)
-                e = planner_entry(path, repeats, overrides=HERMITE_SIMPSON_50)
-                e["replay"] = _planner_replay(e.pop("plan"))
-                entry["planner-hs"] = e
+            entry, problem = _planner_rows(label, path, repeats)
             if label != "P3":
                 spec = spec_from_case(path)
                 spec_path = Path(tmp) / f"{label}.json"
@@ -354,6 +342,39 @@ def run(out_dir: str | Path = "results", repeats: int = REPEATS, root: Path | No
     report = write_text(out / "PEERS.md", markdown(results))
     print(f"wrote {report}")
     return report
+
+
+def _planner_rows(label: str, path: Path, repeats: int) -> tuple[dict, object]:
+    """planner's rows of one problem: its first grid, the grid the gate refines it to (where
+    the first does not verify), the fatrop backend on the verified one, and for P3 the
+    Hermite-Simpson variant of the speed target with both backends."""
+    print(f"{label}: planner ...", flush=True)
+    entry = {"planner": planner_entry(path, repeats)}
+    plan = entry["planner"].pop("plan")
+    problem = plan.problem
+    entry["planner"]["replay"] = _planner_replay(plan)
+    mesh = None  # where planner's plans verify
+    if plan.status == "unverified":  # also on the mesh the gate refines it to
+        refined = solve(load_case(path), refine=True, quiet=True)
+        if refined.verified:
+            print(f"{label}: planner at {refined.transcription.intervals} ...",
+                  flush=True)
+            mesh = refined.transcription.mesh
+            e = planner_entry(path, repeats, mesh)
+            e["replay"] = _planner_replay(e.pop("plan"))
+            entry["planner-refined"] = e
+    print(f"{label}: planner with fatrop ...", flush=True)  # the same grid
+    e = planner_entry(path, repeats, mesh, overrides=FATROP)
+    e["replay"] = _planner_replay(e.pop("plan"))
+    entry["planner-fatrop"] = e
+    if label == "P3":  # the speed target's variant: Hermite-Simpson, 50 intervals
+        for key, overrides in (("planner-hs", HERMITE_SIMPSON_50),
+                               ("planner-hs-fatrop", [*HERMITE_SIMPSON_50, *FATROP])):
+            print(f"{label}: {key}, hermite-simpson on 50 intervals ...", flush=True)
+            e = planner_entry(path, repeats, overrides=overrides)
+            e["replay"] = _planner_replay(e.pop("plan"))
+            entry[key] = e
+    return entry, problem
 
 
 def _planner_replay(plan) -> dict:
@@ -439,7 +460,7 @@ def _problem_section(label: str, entry: dict) -> list[str]:
     def f(x, fmt=".3g"):
         return "n/a" if x is None else format(x, fmt)
 
-    for key in ("planner", "planner-refined", "planner-hs", *_with_refined(PEERS)):
+    for key in (*PLANNER_ROWS, *_with_refined(PEERS)):
         e = entry.get(key)
         if e is None:
             continue
@@ -457,13 +478,14 @@ def _problem_section(label: str, entry: dict) -> list[str]:
             f"{f(r.get('open_loop_active_deviation'))} | "
             f"{f(repeat / planner_repeat, '.2g')} |")
     lines.append("")
-    for key in ("planner", "planner-refined", "planner-hs"):
+    for key in PLANNER_ROWS:
         e = entry.get(key)
         if e is None or "error" in e or "warm_start_s" not in e:
             continue
         warm, total = statistics.median(e["warm_start_s"]), statistics.median(e["repeat_s"])
+        solver = "fatrop" if key.endswith("fatrop") else "IPOPT"
         lines += [f"{e['tool']}: repeat {total * 1e3:.1f} ms = warm start "
-                  f"{warm * 1e3:.1f} ms + IPOPT (medians); its replay, timed apart, "
+                  f"{warm * 1e3:.1f} ms + {solver} (medians); its replay, timed apart, "
                   f"{statistics.median(e['replay_s']):.3f} s.", ""]
     for peer in PEERS:
         sweep = entry.get(f"{peer}-refined", {}).get("sweep")
@@ -546,6 +568,13 @@ def _targets(results: dict) -> list[str]:
             f" (target {target * 1e3:g} ms, verified): {_verdict(repeat <= target and verified)}")
         out.append(f"- {label}: {reference['tool']} repeat {repeat * 1e3:.1f} ms, "
                    f"{reference['status']}{verdict}; first solve {reference['first_s']:.2f} s")
+        structured = entry.get("planner-hs-fatrop" if key == "planner-hs" else "planner-fatrop")
+        if structured is not None and "error" not in structured:
+            fatrop = statistics.median(structured["repeat_s"])
+            out.append(f"  - the fatrop backend on the same grid: {structured['tool']} repeat "
+                       f"{fatrop * 1e3:.1f} ms ({structured['iterations']} iterations against "
+                       f"{reference['iterations']}), {structured['status']}: "
+                       f"{fatrop / repeat:.2g}x the IPOPT backend's time")
         for peer, factor in PEER_FACTORS.items():
             e = entry.get(peer)
             if e is None or "error" in e:

@@ -28,8 +28,10 @@ import numpy as np
 
 from planner.bench.common import Uncached, fresh_process, ipopt_timing, machine
 from planner.case import case_files, load_case
+from planner.errors import InputError
 from planner.interrupts import temporary_directory, write_text
 from planner.jsonio import dumps
+from planner.ocp.backends import BACKENDS
 from planner.ocp.nlp import conserved_components
 from planner.ocp.pipeline import Problem, solve
 
@@ -162,43 +164,60 @@ PROFILE_GRIDS = (25, 50, 100, 200, 400, 800)
 PROFILE_ITERATIONS = 10  # IPOPT iterations timed per grid (at most: P2 converges in fewer)
 
 
-def iteration_profile(case_path: Path, overrides: list[str], intervals: int) -> dict:
-    """One solve on ``intervals`` uniform intervals, IPOPT stopped after
-    ``PROFILE_ITERATIONS``, its time per iteration split by IPOPT's timing statistics: the KKT
-    factorization (MUMPS's numeric factorization: the augmented system's solves less their
-    back-solves and symbolic analysis), the back-solves, the derivative callbacks, the rest."""
+def iteration_profile(case_path: Path, overrides: list[str], intervals: int,
+                      backend: str = "ipopt") -> dict:
+    """One solve on ``intervals`` uniform intervals, the solver stopped after
+    ``PROFILE_ITERATIONS``, its time per iteration split by its own timing statistics: the KKT
+    factorization, the back-solves, the derivative callbacks, the rest. IPOPT: MUMPS's numeric
+    factorization = the augmented system's solves less their back-solves and symbolic analysis.
+    fatrop: its search direction (the Riccati factorization with its solves: one number)."""
     case = load_case(case_path, [*overrides, f"transcription.intervals={intervals}"])
-    with temporary_directory() as tmp:
-        log = Path(tmp) / "ipopt.txt"
-        built = Problem(case, ipopt={"print_timing_statistics": "yes", "output_file": str(log),
-                                     "file_print_level": 3, "max_iter": PROFILE_ITERATIONS})
+    if backend == "fatrop":
+        built = Problem(case, backend="fatrop", fatrop={"max_iter": PROFILE_ITERATIONS})
         built.nlp.settle()
         plan = built.solve()
-        timing = ipopt_timing(log.read_text())
-    stats = plan.solver_stats
-    iterations = max(int(stats.get("iter_count", plan.iterations) or 0), 1)
-    solves = timing.get("StdAugSystemSolverMultiSolve", 0.0)
-    back = timing.get("LinearSystemBackSolve", 0.0)
-    analysis = timing.get("LinearSystemSymbolicFactorization", 0.0)
-    callbacks = timing.get("Function Evaluations", 0.0)
-    total = timing.get("OverallAlgorithm", plan.solve_time_s)
-    factorization = max(solves - back - analysis, 0.0)
-    rest = max(total - solves - callbacks, 0.0)
-    return {"intervals": intervals, "iterations": iterations,
+        stats = plan.solver_stats
+        iterations = max(int(stats.get("iter_count", plan.iterations) or 0), 1)
+        timing = {k[len("fatrop_"):]: v for k, v in stats.items() if k.startswith("fatrop_")}
+        total = timing.get("time_total", plan.solve_time_s)
+        factorization = timing.get("compute_sd_time", 0.0)
+        callbacks = sum(v for k, v in timing.items() if k.startswith("eval_")
+                        and k.endswith("_time"))
+        parts = (("total", total), ("factorization", factorization), ("back-solves", 0.0),
+                 ("analysis", 0.0), ("callbacks", callbacks),
+                 ("rest", max(total - factorization - callbacks, 0.0)))
+    else:
+        with temporary_directory() as tmp:
+            log = Path(tmp) / "ipopt.txt"
+            built = Problem(case, ipopt={"print_timing_statistics": "yes",
+                                         "output_file": str(log), "file_print_level": 3,
+                                         "max_iter": PROFILE_ITERATIONS})
+            built.nlp.settle()
+            plan = built.solve()
+            timing = ipopt_timing(log.read_text())
+        stats = plan.solver_stats
+        iterations = max(int(stats.get("iter_count", plan.iterations) or 0), 1)
+        solves = timing.get("StdAugSystemSolverMultiSolve", 0.0)
+        back = timing.get("LinearSystemBackSolve", 0.0)
+        analysis = timing.get("LinearSystemSymbolicFactorization", 0.0)
+        callbacks = timing.get("Function Evaluations", 0.0)
+        total = timing.get("OverallAlgorithm", plan.solve_time_s)
+        parts = (("total", total), ("factorization", max(solves - back - analysis, 0.0)),
+                 ("back-solves", back), ("analysis", analysis), ("callbacks", callbacks),
+                 ("rest", max(total - solves - callbacks, 0.0)))
+    return {"intervals": intervals, "iterations": iterations, "backend": backend,
             "variables": built.nlp.layout.size, "constraints": int(built.nlp.g.shape[0]),
             "compiled": built.nlp.compiled,
-            "ms": {name: 1e3 * value / iterations for name, value in (
-                ("total", total), ("factorization", factorization), ("back-solves", back),
-                ("analysis", analysis), ("callbacks", callbacks), ("rest", rest))}}
+            "ms": {name: 1e3 * value / iterations for name, value in parts}}
 
 
 def iteration_profiles(root: Path, grids=PROFILE_GRIDS) -> dict:
     out = {}
     for label, (case, overrides) in PROFILE_CASES.items():
         out[label] = {"case": case, "overrides": overrides, "grids": []}
-        for N in grids:
-            print(f"per-iteration cost: {label} on {N} intervals ...", flush=True)
-            out[label]["grids"].append(iteration_profile(root / case, overrides, N))
+        for backend, N in itertools.product(BACKENDS, grids):
+            print(f"per-iteration cost: {label} on {N} intervals, {backend} ...", flush=True)
+            out[label]["grids"].append(iteration_profile(root / case, overrides, N, backend))
     return out
 
 
@@ -207,6 +226,7 @@ VARIANTS = {  # name -> CollocationNLP keyword arguments
     "velocity defects": {"conserve_momentum": False},  # no free-base momentum rows
     "monotone barrier": {"ipopt": {"mu_strategy": "monotone"}},
     "IPOPT's own start": {"ipopt": {"warm_start_init_point": "no"}},  # the guess pushed 1e-2 in
+    "fatrop backend": {"backend": "fatrop"},  # the stage form, fatrop's Riccati
 }
 
 
@@ -217,7 +237,11 @@ def ablation(case_path: Path) -> dict:
     case = load_case(case_path)
     out = {"intervals": None, "variants": {}}
     for name, options in VARIANTS.items():
-        built = Problem(case, **options)
+        try:
+            built = Problem(case, **options)
+        except InputError as error:  # the stage form refuses a free T
+            out["variants"][name] = {"refused": error.message}
+            continue
         built.nlp.settle()
         out["intervals"] = built.transcription.intervals
         if "conserve_momentum" in options and not conserved_components(built.problem):
@@ -473,11 +497,17 @@ def _ablation_section(results: dict) -> list[str]:
               "(7) (the base velocity defects instead; free bases only); **monotone barrier** = "
               "IPOPT's `mu_strategy: monotone` instead of the default `adaptive`; **IPOPT's own "
               "start** = `warm_start_init_point: no` (IPOPT moves the warm start 1e-2 into its "
-              "bounds instead of 1e-6).", "",
+              "bounds instead of 1e-6); **fatrop backend** = `solver.backend: fatrop`: the "
+              "stage form of the same NLP solved by fatrop (its solve time in the IPOPT "
+              "column).", "",
               "| case | N | variant | iterations | IPOPT [s] | status | replay deviation | "
               "objective |", "|---|---|---|---|---|---|---|---|"]
     for name, c in results.get("ablation", {}).items():
         for variant, r in c["variants"].items():
+            if "refused" in r:
+                lines.append(f"| {name} | {c['intervals']} | {variant} | - | - | refused: "
+                             f"{r['refused']} | - | - |")
+                continue
             lines.append(f"| {name} | {c['intervals']} | {variant} | {r['iterations']} | "
                          f"{r['ipopt_s']:.2f} | {r['status']} | {r['replay_deviation']:.1e} | "
                          f"{r['objective']:.8g} |")
@@ -499,36 +529,41 @@ def _profile_section(results: dict) -> list[str]:
     profiles = results.get("profiles")
     if not profiles:
         return []
-    lines = ["", "## Per-iteration cost (IPOPT + MUMPS, the only backend)", "",
-             f"Each problem on uniform grids, IPOPT stopped after {PROFILE_ITERATIONS} "
-             "iterations (P2 converges in fewer), milliseconds per iteration from IPOPT's own "
-             "timing statistics: **factorization** = MUMPS's numeric LDL^T of the KKT system "
-             "(the augmented system's solves less their back-solves and symbolic analysis), "
-             "**back-solves**, **analysis** (MUMPS's ordering and symbolic factorization, "
-             "once per solve, spread over its iterations), **callbacks** "
-             "= objective, constraints, Jacobian and Hessian evaluations, **rest** = IPOPT's "
-             "own vector work. **per interval** = total / N (flat = linear in N).", "",
-             "| problem | N | variables | constraints | iterations | total [ms] | "
+    lines = ["", "## Per-iteration cost, per backend", "",
+             f"Each problem on uniform grids, the solver stopped after {PROFILE_ITERATIONS} "
+             "iterations (P2 converges in fewer), milliseconds per iteration from the solver's "
+             "own timing statistics. IPOPT + MUMPS: **factorization** = MUMPS's numeric LDL^T "
+             "of the KKT system (the augmented system's solves less their back-solves and "
+             "symbolic analysis), **back-solves**, **analysis** (MUMPS's ordering and symbolic "
+             "factorization, once per solve, spread over its iterations). fatrop (the stage "
+             "form): **factorization** = its search direction, the Riccati recursion with its "
+             "solves (fatrop reports them as one; back-solves and analysis 0). Both: "
+             "**callbacks** = objective, constraints, Jacobian and Hessian evaluations, "
+             "**rest** = the solver's own vector work. **per interval** = total / N (flat = "
+             "linear in N).", "",
+             "| problem | backend | N | variables | constraints | iterations | total [ms] | "
              "factorization | back-solves | analysis | callbacks | rest | per interval [ms] |",
-             "|---|---|---|---|---|---|---|---|---|---|---|---|"]
+             "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for label, p in profiles.items():
         for g in p["grids"]:
             ms = g["ms"]
-            lines.append(f"| {label} | {g['intervals']} | {g['variables']} | "
+            lines.append(f"| {label} | {g.get('backend', 'ipopt')} | {g['intervals']} | "
+                         f"{g['variables']} | "
                          f"{g['constraints']} | {g['iterations']} | {ms['total']:.1f} | "
                          f"{ms['factorization']:.1f} | {ms['back-solves']:.1f} | "
                          f"{ms['analysis']:.1f} | {ms['callbacks']:.1f} | {ms['rest']:.1f} | "
                          f"{ms['total'] / g['intervals']:.2f} |")
     lines.append("")
     for label, p in profiles.items():
-        grids = p["grids"]
-        if len(grids) >= 2:
-            a, b = grids[0], grids[-1]
-            growth = b["ms"]["total"] / a["ms"]["total"]
-            sets = "".join(f" --set {o}" for o in p["overrides"])
-            lines.append(f"- {label} (`{p['case']}`{sets}): x{growth:.1f} per iteration for "
-                         f"x{b['intervals'] / a['intervals']:.0f} intervals ({a['intervals']} "
-                         f"-> {b['intervals']}).")
+        for backend in BACKENDS:
+            grids = [g for g in p["grids"] if g.get("backend", "ipopt") == backend]
+            if len(grids) >= 2:
+                a, b = grids[0], grids[-1]
+                growth = b["ms"]["total"] / a["ms"]["total"]
+                sets = "".join(f" --set {o}" for o in p["overrides"])
+                lines.append(f"- {label} (`{p['case']}`{sets}), {backend}: x{growth:.1f} per "
+                             f"iteration for x{b['intervals'] / a['intervals']:.0f} intervals "
+                             f"({a['intervals']} -> {b['intervals']}).")
     return lines
 
 

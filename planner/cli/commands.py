@@ -132,6 +132,11 @@ def _energy(value: float | None) -> str:
     return "n/a" if value is None else f"{value:.3e} J"
 
 
+def _backend(plan) -> str:
+    backend = plan.solver_stats.get("backend", "ipopt")
+    return "IPOPT" if backend == "ipopt" else backend
+
+
 def _summary(plan, out: Path) -> str:
     m, refinement = plan.metrics, plan.refinement
     failed = f", failing {', '.join(plan.failed_checks)}" if plan.failed_checks else ""
@@ -141,7 +146,7 @@ def _summary(plan, out: Path) -> str:
         f"{refinement['reason']})" if count else
         (" (auto)" if refinement.get("requested") == "auto" else ""))
     lines = [
-        f"{plan.system.name}: {plan.status}{failed} (IPOPT: {plan.ipopt_status}, "
+        f"{plan.system.name}: {plan.status}{failed} ({_backend(plan)}: {plan.ipopt_status}, "
         f"{plan.iterations} iterations) with {plan.transcription.name}, {grid}, "
         f"T = {plan.duration:g} s",
         f"  time: build {plan.build_time_s:.2f} s, solve {plan.solve_time_s:.2f} s, "

@@ -77,7 +77,8 @@ def solution_dict(plan: Plan, out_dir: Path) -> dict[str, Any]:
     return {
         "case": resolved_case(plan.case, system, out_dir),
         "status": plan.status,
-        "ipopt_status": plan.ipopt_status,
+        "ipopt_status": plan.ipopt_status,  # the solver's status, whichever the backend
+        "backend": plan.solver_stats.get("backend", "ipopt"),
         "iterations": plan.iterations,
         "build_time_s": plan.build_time_s,
         "solve_time_s": plan.solve_time_s,

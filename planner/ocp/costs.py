@@ -45,7 +45,7 @@ class Running:
     passive_rates: ca.MX
     time_order: list[int]
     spacing: np.ndarray | None = None  # fractions of T between points in time order (uneven)
-    active_acc: ca.MX | None = None  # knot accelerations of the active coordinates
+    active_change: ca.MX | None = None  # a_{k+1} - a_k of the active coordinates, per interval
     steps: object = None  # h: scalar (uniform mesh) or a row of per-interval steps
 
 
@@ -168,7 +168,7 @@ class Jerk(Term):
     name = "jerk"
 
     def nlp(self, at: Running, w):
-        change = ca.diff(at.active_acc, 1, 1)
+        change = at.active_change
         if not isinstance(at.steps, (ca.MX, ca.SX)) or at.steps.shape[1] == 1:
             return w * ca.sumsqr(change) / at.steps
         return w * ca.mtimes(ca.sum1(change**2), 1.0 / at.steps.T)

@@ -127,6 +127,14 @@ class PolynomialRows:
     def affine(cls, matrix: ca.SX, parameters: ca.SX, T: int | None) -> PolynomialRows:
         """A sparse SX matrix of the parameters that is affine in parameter ``T`` (an index, or
         None) and depends on no other, as A0 + T A1."""
+        return cls.polynomial(matrix, parameters, T, 1)
+
+    @classmethod
+    def polynomial(cls, matrix: ca.SX, parameters: ca.SX, T: int | None,
+                   degree: int = 2) -> PolynomialRows:
+        """A sparse SX matrix of the parameters that is a polynomial of at most ``degree`` in
+        parameter ``T`` (an index, or None) and depends on no other, as sum_d T^d A_d (the
+        stage form's substituted knots bring h^2 into the Hermite-Simpson midpoints)."""
         function = ca.Function("A", [parameters], [matrix])
         n = parameters.shape[0]
 
@@ -136,11 +144,17 @@ class PolynomialRows:
                 values[T] = t
             return np.array(function(values).nonzeros())
 
-        A0, A1, A2 = at(0.0), at(1.0), at(2.0)
-        slope = A1 - A0
-        if not np.allclose(A2, A0 + 2.0 * slope, rtol=0.0, atol=1e-14):
-            raise AssertionError("the point map is not affine in T")
-        return cls(matrix.sparsity(), [A0, slope])
+        samples = np.arange(degree + 2, dtype=float)  # one more than the fit needs: a check
+        values = np.array([at(t) for t in samples])
+        vandermonde = np.vander(samples[:-1], degree + 1, increasing=True)
+        coefficients = np.linalg.solve(vandermonde, values[:-1])
+        check = np.vander(samples[-1:], degree + 1, increasing=True) @ coefficients
+        if not np.allclose(check[0], values[-1], rtol=1e-12, atol=1e-12):
+            raise AssertionError(f"the point map is not a polynomial of degree {degree} in T")
+        if T is None:
+            coefficients[1:] = 0.0
+        coefficients[np.abs(coefficients) < 1e-14 * max(1.0, np.abs(values).max())] = 0.0
+        return cls(matrix.sparsity(), list(coefficients))
 
     def rows(self, first: int, last: int) -> PolynomialRows:
         """Rows first..last-1 (a new object on those rows only)."""
@@ -234,9 +248,8 @@ def hessian_scatter(A: PolynomialRows, z_size: int, H_sp: ca.Sparsity, K: int):
     e1, e2 = e1[upper], e2[upper]
     a = [d[e1] for d in A.data[:A.degree + 1]]
     b = [d[e2] for d in A.data[:A.degree + 1]]
-    products = [a[0] * b[0]]  # (a0 + T a1)(b0 + T b1)
-    if A.degree:
-        products += [a[0] * b[1] + a[1] * b[0], a[1] * b[1]]
+    products = [sum(a[i] * b[d - i] for i in range(max(0, d - A.degree), min(d, A.degree) + 1))
+                for d in range(2 * A.degree + 1)]  # (sum_i T^i a_i)(sum_j T^j b_j)
     return _scatter(g1[upper], g2[upper], src, products, nnz_pt * K, (nw, nw))
 
 

@@ -67,12 +67,14 @@ class Layout:
     mid_rows: int  # rows of the midpoint block: 3 nv (separated) or m (compressed)
     free_time: bool
     equilibrium: int  # size of p_eq (0 when not a variable)
+    next_rows: int = 0  # stage form: each interval's controls of the next knot (else 0)
 
     def sizes(self) -> list[tuple[str, int, int]]:
         """(name, rows, columns) of the blocks, in order."""
         return [("X", 3 * self.nv, self.knots), ("M", self.mid_rows, self.mids),
                 ("tau", self.n_tau, self.points), ("wrench", self.n_wrench, self.points),
-                ("T", int(self.free_time), 1), ("p_eq", self.equilibrium, 1)]
+                ("T", int(self.free_time), 1), ("p_eq", self.equilibrium, 1),
+                ("Y", self.next_rows, self.knots - 1)]
 
     @property
     def size(self) -> int:
@@ -161,6 +163,12 @@ class Parameters:
 class CollocationNLP:
     """The transcribed problem; ``solve(guess, problem)`` runs IPOPT from an initial guess."""
 
+    point_degree = 1  # the points' map z = A(T) w is affine in T
+
+    @property
+    def backend_name(self) -> str:
+        return getattr(self, "backend", "ipopt")
+
     def __init__(self, problem: PlanningProblem, transcription: Transcription | None = None, *,
                  ipopt: dict[str, Any] | None = None, quiet: bool = False,
                  derivatives: str | None = None, compile: bool | str | None = None,
@@ -206,7 +214,8 @@ class CollocationNLP:
         T = b["T"] if self.problem.free_time else self.parameters.of(par, "T")
         defects, momentum_rows = self._momentum_rows(self._collocation(b, T, midpoints),
                                                      b["X"], conserve_momentum)
-        limit_rows = self._limit_rows(b["X"], self.transcription.steps(T))
+        limit_rows = self._limit_rows(self._ends(b, self.transcription.steps(T)),
+                                      self.transcription.steps(T))
         self.n_defects = defects.shape[0]
         self._linear = ca.vertcat(defects, limit_rows)  # linear in w
         point_rows = self._point_rows(b)
@@ -243,12 +252,11 @@ class CollocationNLP:
         transcription = self.transcription
         X = b["X"]
         h = transcription.steps(T)
-        pos, vel, acc = X[:nv, :], X[nv:2 * nv, :], X[2 * nv:, :]
-        ends = (pos[:, :-1], vel[:, :-1], acc[:, :-1], pos[:, 1:], vel[:, 1:], acc[:, 1:])
+        ends = self._ends(b, h)
         A_mid, points, links = None, X, []
         if transcription.has_midpoints:
             pos_c, vel_c = transcription.midpoint_state(*ends, h)
-            mean_acc = 0.5 * (acc[m:, :-1] + acc[m:, 1:])
+            mean_acc = 0.5 * (ends[2][m:, :] + ends[5][m:, :])
             if midpoints == "separated":
                 Mz = b["M"]
                 links = [Mz[:nv, :] - pos_c, Mz[nv:2 * nv, :] - vel_c,
@@ -260,6 +268,13 @@ class CollocationNLP:
         pos_defect, vel_defect = transcription.defects(*ends, A_mid, h)
         self._points = points
         return pos_defect, vel_defect, links
+
+    def _ends(self, b: dict, h) -> tuple:
+        """(pos_k, vel_k, acc_k, pos_k1, vel_k1, acc_k1) of every interval (columns): the knot
+        variables on both ends."""
+        nv, X = self.layout.nv, b["X"]
+        pos, vel, acc = X[:nv, :], X[nv:2 * nv, :], X[2 * nv:, :]
+        return pos[:, :-1], vel[:, :-1], acc[:, :-1], pos[:, 1:], vel[:, 1:], acc[:, 1:]
 
     def _momentum_rows(self, defects, X, conserve_momentum: bool) -> tuple[ca.MX, list[ca.MX]]:
         """A free base's momentum is conserved (7): at knots 1..N its conserved components are
@@ -280,15 +295,16 @@ class CollocationNLP:
                              *[ca.vec(link) for link in links])
         return defects, rows
 
-    def _limit_rows(self, X, h) -> ca.MX:
+    def _limit_rows(self, ends: tuple, h) -> ca.MX:
         """The active joints' position and velocity limits along the interpolant between the
         knots (the knots themselves are bounds on their variables): bounds on the interior
         Bernstein coefficients of each interval's position and velocity polynomials, which
         contain the polynomial (``Transcription.bernstein``). Rows for joints with a finite
         limit only, joint fastest, then interval, then coefficient."""
-        nv, m = self.layout.nv, self.system.m
+        m = self.system.m
+        pos, vel, acc, _, _, acc_next = ends
         positions, velocities = self.transcription.bernstein(
-            X[m:nv, :-1], X[nv + m:2 * nv, :-1], X[2 * nv + m:, :-1], X[2 * nv + m:, 1:], h)
+            pos[m:, :], vel[m:, :], acc[m:, :], acc_next[m:, :], h)
         problem, rows = self.problem, []
         self._limited = {
             "position": np.flatnonzero(np.isfinite(problem.position_lower)
@@ -341,11 +357,18 @@ class CollocationNLP:
                            time_order=list(self.transcription.time_order()),
                            spacing=None if self.transcription.uniform else
                            self.transcription.point_spacing(),
-                           active_acc=b["X"][2 * nv + m:, :], steps=self.transcription.steps(T))
+                           active_change=self._acceleration_change(b, T),
+                           steps=self.transcription.steps(T))
         par = self.parameters.mx
         terms = {term.name: term.nlp(at, self.parameters.of(par, term.name))
                  for term in self.costs.running}
         return (sum(terms.values()) if terms else ca.MX(0)), terms
+
+    def _acceleration_change(self, b: dict, T) -> ca.MX:
+        """a_{k+1} - a_k of the active coordinates on every interval (columns)."""
+        m = self.system.m
+        ends = self._ends(b, self.transcription.steps(T))
+        return ends[5][m:, :] - ends[2][m:, :]
 
     def _terminal(self, b: dict) -> tuple[ca.MX, dict]:
         """Terminal variables u = [pos_N; vel_N; p_eq], the terminal cost terms and rows as SX
@@ -430,7 +453,8 @@ class CollocationNLP:
             functions += [pf.momentum_jacobian(self.conserved),
                           pf.momentum_hessian(self.conserved)]
         self._parts = {
-            "A": dv.PolynomialRows.affine(ca.jacobian(Z_s, ws), ps, self.parameters.index("T")),
+            "A": dv.PolynomialRows.polynomial(ca.jacobian(Z_s, ws), ps,
+                                              self.parameters.index("T"), self.point_degree),
             "D": ca.Function("D", [ps], [ca.jacobian(defects_s, ws)]),  # linear rows = D w
             "Q": ca.Function("Q", [ps], [ca.triu(ca.hessian(quad_s, ws)[0])]),
             "U": ca.Function("U", [ws], [ca.jacobian(u_s, ws)])(np.zeros(nw)),  # u = U w
@@ -616,8 +640,9 @@ class CollocationNLP:
         torque = np.repeat(problem.torque_limit[:, None], layout.points, axis=1)
         T_lo, T_hi = problem.duration_bounds
         lower = layout.flatten(X=lo, M=-np.inf, tau=-torque, wrench=-np.inf, T=T_lo,
-                               p_eq=-np.inf)
-        upper = layout.flatten(X=hi, M=np.inf, tau=torque, wrench=np.inf, T=T_hi, p_eq=np.inf)
+                               p_eq=-np.inf, Y=-np.inf)
+        upper = layout.flatten(X=hi, M=np.inf, tau=torque, wrench=np.inf, T=T_hi, p_eq=np.inf,
+                               Y=np.inf)
         return lower, upper
 
     def constraint_bounds(self, problem: PlanningProblem) -> tuple[np.ndarray, np.ndarray]:
@@ -676,7 +701,7 @@ class CollocationNLP:
         w = np.array(result["x"]).ravel()
         return {"w": w, "f": float(result["f"]) / scale,
                 "terms": self.objective_terms(w, problem),
-                "stats": {**stats, "objective_scale": scale},
+                "stats": {**stats, "objective_scale": scale, "backend": self.backend_name},
                 "solve_time": time.perf_counter() - start}
 
     def guess_from(self, traj: Trajectory, tau: np.ndarray, wrench: np.ndarray | None, T: float,

@@ -29,6 +29,7 @@ from planner.ocp.mesh import MAX_INTERVALS, MAX_REFINEMENTS, refined_mesh
 from planner.ocp.nlp import CollocationNLP
 from planner.ocp.plan import Plan, make_plan, verify
 from planner.ocp.problem import PlanningProblem, build_problem
+from planner.ocp.stage import transcribed
 from planner.ocp.warm_start import KINDS, initial_guess
 from planner.replay.simulate import Replay
 from planner.trajectory import Trajectory
@@ -81,7 +82,7 @@ class Problem:
         return replace(problem, settings=settings)
 
     def _build(self) -> CollocationNLP:
-        nlp = CollocationNLP(self.problem, quiet=self.quiet, **self._nlp_options)
+        nlp = transcribed(self.problem, quiet=self.quiet, **self._nlp_options)
         self.build_count += 1
         return nlp
 

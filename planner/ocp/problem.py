@@ -88,6 +88,8 @@ class Settings:
     replay_tolerance: float
     compile: bool | str
     derivatives: str
+    backend: str = "ipopt"
+    fatrop: dict[str, Any] = field(default_factory=dict)
 
     @property
     def auto(self) -> bool:
@@ -101,7 +103,8 @@ class Settings:
                    requested=requested, mesh=None, warm_start=case.warm_start.model_copy(),
                    ipopt=dict(case.solver.ipopt),
                    replay_tolerance=case.solver.replay_tolerance, compile=case.solver.compile,
-                   derivatives=case.solver.derivatives)
+                   derivatives=case.solver.derivatives, backend=case.solver.backend,
+                   fatrop=dict(case.solver.fatrop))
 
 
 @dataclass(frozen=True)

@@ -113,6 +113,14 @@ class Transcription(ABC):
         """The defect constraints (= 0) tying knot k to knot k + 1, as (pos_defect, vel_defect)."""
 
     @abstractmethod
+    def next_velocity(self, vel_k, acc_k, acc_k1, acc_c, h):
+        """vel_{k+1} that zeroes the velocity defect (the stage form's x_{k+1} = F(x_k, u_k))."""
+
+    @abstractmethod
+    def next_position(self, pos_k, vel_k, acc_k, vel_k1, acc_k1, h):
+        """pos_{k+1} that zeroes the position defect, given vel_{k+1}."""
+
+    @abstractmethod
     def bernstein(self, pos_k, vel_k, acc_k, acc_k1, h) -> tuple[list, list]:
         """Interior Bernstein coefficients of the active interpolant on each interval: (those of
         the position polynomial, those of the velocity polynomial). The polynomial lies in the
@@ -136,6 +144,12 @@ class Trapezoidal(Transcription):
     def defects(self, pos_k, vel_k, acc_k, pos_k1, vel_k1, acc_k1, acc_c, h):
         return (pos_k1 - pos_k - _scaled(h / 2, vel_k + vel_k1),
                 vel_k1 - vel_k - _scaled(h / 2, acc_k + acc_k1))
+
+    def next_velocity(self, vel_k, acc_k, acc_k1, acc_c, h):
+        return vel_k + _scaled(h / 2, acc_k + acc_k1)
+
+    def next_position(self, pos_k, vel_k, acc_k, vel_k1, acc_k1, h):
+        return pos_k + _scaled(h / 2, vel_k + vel_k1)
 
     def bernstein(self, pos_k, vel_k, acc_k, acc_k1, h):
         # q(s) = q_k + v_k s + (v_{k+1} - v_k) s^2 / (2h): B1 = q_k + v_k h / 2; v linear
@@ -166,6 +180,14 @@ class HermiteSimpson(Transcription):
         _, vel_c = self.midpoint_state(pos_k, vel_k, acc_k, pos_k1, vel_k1, acc_k1, h)
         return (pos_k1 - pos_k - _scaled(h / 6, vel_k + 4 * vel_c + vel_k1),
                 vel_k1 - vel_k - _scaled(h / 6, acc_k + 4 * acc_c + acc_k1))
+
+    def next_velocity(self, vel_k, acc_k, acc_k1, acc_c, h):
+        return vel_k + _scaled(h / 6, acc_k + 4 * acc_c + acc_k1)
+
+    def next_position(self, pos_k, vel_k, acc_k, vel_k1, acc_k1, h):
+        # the Simpson position defect with vel_c substituted: h/6 (3 v_k + 3 v_k1 + h/2 (a_k -
+        # a_k1))
+        return pos_k + _scaled(h / 2, vel_k + vel_k1) + _scaled(h * h / 12, acc_k - acc_k1)
 
     def bernstein(self, pos_k, vel_k, acc_k, acc_k1, h):
         # active: a(s) linear from a_k to a_{k+1} (midpoint = mean), so with t = s / h
