@@ -65,7 +65,8 @@ class FatropSolver:
                                          ["g", "jac_g_x"]),
                 "nlp_hess_l": ca.Function(
                     "nlp_hess_l", [S, P, sigma, lam],
-                    [sigma * ca.gradient(f, S) + ca.mtimes(J_s.T, lam),
+                    # one reverse sweep of the graph: half the time of J^T lambda by J
+                    [ca.jtimes(ca.vertcat(f, g), S, ca.vertcat(sigma, lam), True),
                      ca.triu2symm(H_w)[columns, columns]],
                     ["x", "p", "lam_f", "lam_g"], ["grad_gamma_x", "hess_gamma_x_x"])}
         settings = {**FATROP_DEFAULTS, **options, "print_level": 0 if quiet else 10}
