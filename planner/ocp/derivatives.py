@@ -10,8 +10,8 @@ The duration T is an NLP parameter (a built NLP is re-solved for other durations
 Hermite-Simpson midpoint states depend on h = T / N: ``A = A0 + T A1`` (``A0 + T A1 + T^2
 A2`` in the stage form, whose midpoints read knot k+1 as F(x_k, u_k)). The scatter matrices
 are therefore polynomials in T, ``S = S0 + T S1`` for the Jacobian and ``S0 + T S1 + T^2 S2``
-for the Hessian (twice the degree of A), on one sparsity pattern; the linear defects' Jacobian and the quadratic
-objective's Hessian are small SX functions of the parameters.
+for the Hessian (twice the degree of A), on one sparsity pattern; the linear defects' Jacobian
+and the quadratic objective's Hessian are small SX functions of the parameters.
 """
 
 from __future__ import annotations
