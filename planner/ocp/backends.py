@@ -51,9 +51,10 @@ class FatropSolver:
         w = S[self._inverse_columns.tolist()]
         columns, rows = self.columns.tolist(), self.rows.tolist()
         derivatives = nlp._derivative_options
-        fg = ca.Function("fg", [nlp.w, nlp.parameters.mx], [nlp._nlp["f"], nlp.g])
-        f, g = fg(w, P)
-        g = g[rows]
+        # f and g as separate calls: CasADi's nlp_f, nlp_grad_f then evaluate f alone (one
+        # call of both made them 30-70x slower on P3)
+        f = ca.Function("f", [nlp.w, nlp.parameters.mx], [nlp._nlp["f"]])(w, P)
+        g = ca.Function("g", [nlp.w, nlp.parameters.mx], [nlp.g])(w, P)[rows]
         cache = {}
         if "jac_g" in derivatives:  # the structured derivatives, in stage order
             _, J_w = derivatives["jac_g"](w, P)
