@@ -479,6 +479,25 @@ class WarmStart(Strict):
     gain: float = Field(2.0, gt=0.0)
 
 
+FATROP_POSITIVE = ("tol", "tol_acceptable", "mu_init", "bound_push", "bound_frac",
+                   "constr_viol_tol", "compl_inf_tol")
+FATROP_COUNTS = ("max_iter", "acceptable_iter", "print_level")
+
+
+def fatrop_options_fault(options: dict[str, Any]) -> tuple[str, str] | None:
+    """(key, reason) of the first fatrop option planner knows to be out of range (fatrop
+    itself hangs on a negative mu_init), else None; unknown keys are fatrop's to refuse."""
+    for key, value in options.items():
+        if key in FATROP_COUNTS and (isinstance(value, bool) or not isinstance(value, int)
+                                     or value < 0):
+            return key, "must be a whole number >= 0"
+        if key in FATROP_POSITIVE and (isinstance(value, bool)
+                                       or not isinstance(value, (int, float))
+                                       or not np.isfinite(value) or value <= 0):
+            return key, "must be a positive number"
+    return None
+
+
 class SolverSpec(Strict):
     ipopt: dict[str, Any] = Field(default_factory=dict)
     replay_tolerance: float = Field(1e-4, gt=0.0)
@@ -493,6 +512,14 @@ class SolverSpec(Strict):
         for key, option in value.items():
             if isinstance(option, float) and not np.isfinite(option):
                 raise FieldError("must be finite (no NaN or inf)", field=str(key))
+        return value
+
+    @field_validator("fatrop")
+    @classmethod
+    def _fatrop_ranges(cls, value: dict[str, Any]) -> dict[str, Any]:
+        fault = fatrop_options_fault(value)
+        if fault:
+            raise FieldError(fault[1], field=fault[0])
         return value
 
     @model_validator(mode="after")

@@ -18,6 +18,7 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
+from planner.case import fatrop_options_fault
 from planner.errors import InputError
 
 BACKENDS = ("ipopt", "fatrop")
@@ -33,7 +34,12 @@ FATROP_DEFAULTS: dict[str, Any] = {
     "mu_init": 1e-6,
 }
 
-FATROP_STATUS = {0: "Solve_Succeeded"}  # fatrop's return flag, as the plan's solver status
+# fatrop's own return flag, as the plan's solver status (IPOPT's words where they exist:
+# ``planner.ocp.plan`` reads them the same way, an acceptable stop goes through the gate)
+FATROP_STATUS = {0: "Solve_Succeeded", 1: "Maximum_Iterations_Exceeded",
+                 2: "Solved_To_Acceptable_Level", 3: "Infeasible_Problem_Detected",
+                 4: "fatrop_line_search_failed", 5: "fatrop_step_computation_failed",
+                 6: "fatrop_unknown_failure"}
 
 
 class FatropSolver:
@@ -70,8 +76,10 @@ class FatropSolver:
                     [ca.jtimes(ca.vertcat(f, g), S, ca.vertcat(sigma, lam), True),
                      ca.triu2symm(H_w)[columns, columns]],
                     ["x", "p", "lam_f", "lam_g"], ["grad_gamma_x", "hess_gamma_x_x"])}
+        fault = fatrop_options_fault(options)
+        if fault:
+            raise InputError(fault[1], file=self.label, field=f"solver.fatrop.{fault[0]}")
         settings = {**FATROP_DEFAULTS, **options, "print_level": 0 if quiet else 10}
-        self.max_iter = int(settings["max_iter"])
         if "print_level" in options:
             settings["print_level"] = options["print_level"]
         self.solver = ca.nlpsol("planner_fatrop", "fatrop", {"x": S, "p": P, "f": f, "g": g}, {
@@ -109,11 +117,9 @@ class FatropSolver:
 
     def stats(self) -> dict:
         stats = dict(self.solver.stats())
-        flag = int(stats.get("return_status", -1))
-        stats["fatrop_return_flag"] = flag
-        stats["return_status"] = FATROP_STATUS.get(flag, "Maximum_Iterations_Exceeded"
-                                                   if stats.get("iter_count", 0) > self.max_iter
-                                                   else f"fatrop_failed_{flag}")
+        fatrop = stats.pop("fatrop", {})
+        stats.update({f"fatrop_{k}": v for k, v in fatrop.items()})
+        flag = int(fatrop.get("return_flag", -1))
+        stats["return_status"] = FATROP_STATUS.get(flag, f"fatrop_flag_{flag}")
         stats["backend"] = "fatrop"
-        stats.update({f"fatrop_{k}": v for k, v in stats.pop("fatrop", {}).items()})
         return stats

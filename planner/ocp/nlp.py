@@ -691,7 +691,8 @@ class CollocationNLP:
         scale = self.objective_scale()
         solver = self._solver(self.quiet if quiet is None else quiet, cold=guess is None)
         par = self.parameters.values(problem, scale)
-        with activity("solving with IPOPT"):
+        solver_name = "IPOPT" if self.backend_name == "ipopt" else self.backend_name
+        with activity(f"solving with {solver_name}"):
             result = solver(x0=x0, p=par, lbx=lbw, ubx=ubw, lbg=lbg, ubg=ubg)
         stats = solver.stats()
         if stats.get("return_status") == "Invalid_Option":  # e.g. an HSL solver, no library

@@ -66,9 +66,16 @@ class StageNLP(CollocationNLP):
             raise InputError("the stage form needs a fixed duration (a free T couples every "
                              "stage); use solver.backend: ipopt", file=problem.label,
                              field="solver.backend")
+        if problem.weights.smoothness:
+            raise InputError("the smoothness term couples the torques of neighbouring stages; "
+                             "use solver.backend: ipopt", file=problem.label,
+                             field="solver.backend")
         if options.get("midpoints", "compressed") != "compressed" or \
                 not options.get("conserve_momentum", True):
             raise ValueError("the stage form has compressed midpoints and momentum rows")
+        if backend != "ipopt" and (problem.settings.ipopt or options.get("ipopt")):
+            raise InputError(f"options for backend 'ipopt', but the backend is '{backend}'",
+                             file=problem.label, field="solver.ipopt")
         self.backend = backend
         self._fatrop_options = {**problem.settings.fatrop, **(fatrop or {})}
         self._stages: Stages | None = None
@@ -167,6 +174,13 @@ class StageNLP(CollocationNLP):
         hi = np.full(J.size1(), -1)
         np.minimum.at(lo, J_rows, stage[J_cols])
         np.maximum.at(hi, J_rows, stage[J_cols])
+        gap_stage = np.arange(n_gaps) // nx  # interval k's gaps: stage k and x_{k+1} only
+        next_state = (stage[J_cols] == gap_stage[np.minimum(J_rows, n_gaps - 1)] + 1) & \
+            (role[J_cols] == 0)
+        in_gap = J_rows < n_gaps
+        if np.any(in_gap & (stage[J_cols] != gap_stage[np.minimum(J_rows, n_gaps - 1)])
+                  & ~next_state):
+            raise AssertionError("a gap row reads beyond its stage and the next state")
         for row in range(n_gaps, J.size1()):
             if lo[row] != hi[row]:
                 raise AssertionError(f"constraint row {row} spans stages {lo[row]}..{hi[row]}")
@@ -180,9 +194,7 @@ class StageNLP(CollocationNLP):
         H_rows, H_cols = (np.array(v, dtype=int) for v in H.get_triplet())
         crossing = stage[H_rows] != stage[H_cols]
         if np.any(crossing):
-            raise InputError("the objective couples neighbouring stages (smoothness); use "
-                             "solver.backend: ipopt", file=self.problem.label,
-                             field="solver.backend")
+            raise AssertionError("the Lagrangian's Hessian couples stages")
         counts = np.bincount(stage, minlength=N + 1)
         states = np.bincount(stage[role == 0], minlength=N + 1)
         return Stages(nx=states.tolist(), nu=(counts - states).tolist(),
@@ -217,5 +229,8 @@ def transcribed(problem, transcription=None, **options) -> CollocationNLP:
     backend, the collocation NLP for IPOPT."""
     backend = options.pop("backend", problem.settings.backend)
     if backend == "ipopt":
+        if options.pop("fatrop", None) or problem.settings.fatrop:
+            raise InputError("options for backend 'fatrop', but the backend is 'ipopt'",
+                             file=problem.label, field="solver.fatrop")
         return CollocationNLP(problem, transcription, **options)
     return StageNLP(problem, transcription, backend=backend, **options)

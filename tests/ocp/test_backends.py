@@ -16,8 +16,10 @@ LIBRARY = sorted(p.relative_to(PROBLEMS).as_posix() for p in PROBLEMS.glob("*/*.
 # where fatrop does not meet the contract (measured; strict: a case that starts passing fails
 # here, to be moved out of the list)
 FATROP_FAILS = {
-    "flexible_base/flexible_2r_reactionless.yaml": "fatrop stops unconverged (return flag 1, "
-                                                   "~100 iterations; J = 5e-9 in IPOPT's)",
+    "flexible_base/flexible_2r_reactionless.yaml": "a near-flat objective (IPOPT's J 5.5e-9): "
+                                                   "fatrop regularizes its Hessian from the 5th "
+                                                   "iteration on and stops at an acceptable "
+                                                   "point after ~94, J 4e-11 (0.8%) above",
     "real/panda_spacecraft.yaml": "fatrop ends in another local optimum (J +11%)",
 }
 NOT_STAGED = {  # what the stage form refuses, with the words of its error
@@ -34,7 +36,8 @@ def _solve(case, backend: str) -> dict:
 
 
 @pytest.mark.parametrize("path", [
-    pytest.param(p, marks=pytest.mark.xfail(strict=True, reason=FATROP_FAILS[p]))
+    pytest.param(p, marks=pytest.mark.xfail(strict=True, raises=AssertionError,
+                                            reason=FATROP_FAILS[p]))
     if p in FATROP_FAILS else p for p in LIBRARY if p not in NOT_STAGED])
 def test_fatrop_finds_ipopts_optimum_on_every_library_case(path):
     """The same NLP (the stage form), the same warm start, the case's first grid: fatrop's J
@@ -43,9 +46,9 @@ def test_fatrop_finds_ipopts_optimum_on_every_library_case(path):
     case = load_case(PROBLEMS / path)
     reference, fatrop = _solve(case, "ipopt"), _solve(case, "fatrop")
     assert reference["stats"]["return_status"] == "Solve_Succeeded"
-    assert fatrop["stats"]["return_status"] == "Solve_Succeeded"
     assert fatrop["stats"]["backend"] == "fatrop"
     assert abs(fatrop["f"] - reference["f"]) <= max(1e-6 * abs(reference["f"]), 1e-12)
+    assert fatrop["stats"]["return_status"] == "Solve_Succeeded"
 
 
 @pytest.mark.parametrize("path", sorted(NOT_STAGED))
@@ -83,18 +86,41 @@ def test_options_for_a_backend_not_selected_are_bad_input(tmp_path, capsys, sett
 
 
 @pytest.mark.parametrize("options, words", [({"no_such_option": 1}, "not supported"),
-                                            ({"tol": "tight"}, "type mismatch")])
+                                            ({"tol_acceptable": "tight"}, "positive"),
+                                            ({"tolerance": "tight"}, "type mismatch"),
+                                            ({"mu_init": -1.0}, "positive"),
+                                            ({"max_iter": "many"}, "whole number")])
 def test_options_fatrop_rejects_are_bad_input(options, words):
-    problem = planner.build(PROBLEMS / "benchmarks/p2_flexible_2r.yaml", backend="fatrop",
-                            fatrop=options)
+    """Through the API as in a case file: one line naming solver.fatrop (fatrop itself hangs
+    on a negative mu_init; a value of the wrong type is its own refusal)."""
     with pytest.raises(InputError, match=words) as error:
+        problem = planner.build(PROBLEMS / "benchmarks/p2_flexible_2r.yaml", backend="fatrop",
+                                fatrop=options)
         problem.solve()
+    assert error.value.field.startswith("solver.fatrop")
+
+
+def test_options_for_the_other_backend_are_refused_through_the_api():
+    path = PROBLEMS / "benchmarks/p2_flexible_2r.yaml"
+    with pytest.raises(InputError) as error:
+        planner.build(path, backend="fatrop", ipopt={"tol": 1e-6})
+    assert error.value.field == "solver.ipopt"
+    with pytest.raises(InputError) as error:
+        planner.build(path, fatrop={"tol": 1e-6})
     assert error.value.field == "solver.fatrop"
 
 
-def test_an_unconverged_fatrop_solve_is_not_optimal():
-    """Stopped by max_iter: reported as such, the plan not optimal (the CLI's exit 3)."""
+@pytest.mark.parametrize("options, status, plan_status", [
+    ({"max_iter": 3}, "Maximum_Iterations_Exceeded", "failed"),
+    ({"max_iter": 0}, "Maximum_Iterations_Exceeded", "failed"),
+    # a tolerance never reached, the acceptable level at once: IPOPT's word, and the gate
+    ({"tol": 1e-30, "tol_acceptable": 1e-6, "acceptable_iter": 1},
+     "Solved_To_Acceptable_Level", "acceptable"),
+])
+def test_fatrops_own_return_flag_is_the_plans_status(options, status, plan_status):
+    """fatrop's return flag (not CasADi's success bit) names the stop; an unconverged solve is
+    not optimal (the CLI's exit 3), an acceptable one goes through the gate."""
     problem = planner.build(PROBLEMS / "benchmarks/p2_flexible_2r.yaml", backend="fatrop",
-                            fatrop={"max_iter": 3})
+                            fatrop=options)
     plan = problem.solve()
-    assert plan.ipopt_status == "Maximum_Iterations_Exceeded" and plan.status == "failed"
+    assert plan.ipopt_status == status and plan.status == plan_status

@@ -7,6 +7,7 @@ import pytest
 from support import PROBLEMS
 
 import planner
+import planner.ocp.pipeline
 from planner.case import load_case
 from planner.errors import InputError
 from planner.ocp.nlp import CollocationNLP
@@ -37,14 +38,24 @@ def _solved(nlp, problem) -> dict:
     return nlp.solve(guess.pop("w"), problem, quiet=True)
 
 
-@pytest.mark.parametrize("path", ["benchmarks/p1_planar_3r.yaml",  # momentum rows, HS
-                                  "benchmarks/p3_spatial_7dof.yaml",  # 6-DOF base, trapezoid
-                                  "flexible_base/flexible_2r_vibrating.yaml",  # p_eq, gravity
-                                  "flexible_base/flexible_2r_task.yaml"])  # operational goal
-def test_the_stage_form_is_the_same_problem(path):
+@pytest.mark.parametrize("path, uneven", [
+    ("benchmarks/p1_planar_3r.yaml", False),  # momentum rows, Hermite-Simpson, jerk
+    ("benchmarks/p1_planar_3r.yaml", True),  # ... on a refined (uneven) mesh
+    ("benchmarks/p3_spatial_7dof.yaml", False),  # 6-DOF base, trapezoidal
+    ("flexible_base/flexible_2r_vibrating.yaml", False),  # p_eq under gravity
+    ("flexible_base/flexible_2r_task.yaml", False),  # operational goal
+    ("flexible_base/flexible_2r_reactionless.yaml", False)])  # the lifted base wrench
+def test_the_stage_form_is_the_same_problem(path, uneven, rng):
     """IPOPT on the stage form ends where it ends on the collocation NLP (same J to 1e-8,
-    same knots to 1e-6): the change of variables and rows loses and adds nothing."""
-    problem = planner.build(PROBLEMS / path).problem
+    measured <= 3e-9, IPOPT's tol; same knots to 1e-6): the change of variables and rows loses
+    and adds nothing."""
+    built = planner.build(PROBLEMS / path)
+    if uneven:  # interval ends moved by up to 30% of a step
+        N = built.problem.settings.intervals
+        mesh = np.linspace(0.0, 1.0, N + 1)
+        mesh[1:-1] += rng.uniform(-0.3, 0.3, N - 1) / N
+        built = planner.ocp.pipeline.Problem(built.case, mesh=mesh)
+    problem = built.problem
     reference, stage = CollocationNLP(problem, quiet=True), StageNLP(problem, quiet=True)
     a, b = _solved(reference, problem), _solved(stage, problem)
     assert a["stats"]["return_status"] == b["stats"]["return_status"] == "Solve_Succeeded"
@@ -93,6 +104,6 @@ def test_what_the_stage_form_cannot_take_is_refused():
     assert error.value.field == "solver.backend"
     case = load_case(PROBLEMS / "flexible_base/flexible_2r.yaml")
     case.objective.smoothness = 1e-3
-    with pytest.raises(InputError, match="smoothness") as error:
-        planner.build(case, backend="fatrop")
+    with pytest.raises(InputError, match="smoothness") as error:  # before any derivative
+        planner.build(case, backend="fatrop", compile=True)
     assert error.value.field == "solver.backend"
