@@ -19,8 +19,9 @@ FATROP_FAILS = {
     "flexible_base/flexible_2r_reactionless.yaml": "a near-flat objective (IPOPT's J 5.5e-9): "
                                                    "fatrop regularizes its Hessian from the 5th "
                                                    "iteration on and stops at an acceptable "
-                                                   "point after ~94, J 4e-11 (0.8%) above",
-    "real/panda_spacecraft.yaml": "fatrop ends in another local optimum (J +11%)",
+                                                   "point after ~94, J 6.4e-9 (18% above)",
+    "real/panda_spacecraft.yaml": "fatrop ends in another local optimum, 11% below IPOPT's "
+                                  "(J 0.1499 against 0.1680), which verifies at 50 intervals",
 }
 NOT_STAGED = {  # what the stage form refuses, with the words of its error
     "flexible_base/flexible_2r_free_time.yaml": "fixed duration",
