@@ -79,7 +79,7 @@ class FatropSolver:
         fault = fatrop_options_fault(options)
         if fault:
             raise InputError(fault[1], file=self.label, field=f"solver.fatrop.{fault[0]}")
-        settings = {**FATROP_DEFAULTS, **options, "print_level": 0 if quiet else 10}
+        settings = {**FATROP_DEFAULTS, **options, "print_level": 0 if quiet else 5}  # IPOPT's 5
         if "print_level" in options:
             settings["print_level"] = options["print_level"]
         self.solver = ca.nlpsol("planner_fatrop", "fatrop", {"x": S, "p": P, "f": f, "g": g}, {
