@@ -43,12 +43,15 @@ FATROP_STATUS = {0: "Solve_Succeeded", 1: "Maximum_Iterations_Exceeded",
 
 
 class FatropSolver:
-    """fatrop on a ``StageNLP``: ``solve(x0, p, lbx, ubx, lbg, ubg)`` in the parent's order, as
-    CasADi's nlpsol is called, returning the same dict (x, f, g, lam_g, lam_x)."""
+    """fatrop on a ``StageNLP``, called as CasADi's nlpsol is (``x0, p, lbx, ubx, lbg, ubg``)
+    in the parent's order, returning the same dict (x, f, g, lam_g, lam_x)."""
 
     def __init__(self, nlp, options: dict[str, Any], quiet: bool) -> None:
-        stages = nlp.stages
         self.label = nlp.problem.label
+        fault = fatrop_options_fault(options)  # the API's options, as a case file's
+        if fault:
+            raise InputError(fault[1], file=self.label, field=f"solver.fatrop.{fault[0]}")
+        stages = nlp.stages
         self.columns, self.rows = stages.columns, stages.rows
         self._inverse_columns = np.argsort(self.columns)
         self._inverse_rows = np.argsort(self.rows)
@@ -76,9 +79,6 @@ class FatropSolver:
                     [ca.jtimes(ca.vertcat(f, g), S, ca.vertcat(sigma, lam), True),
                      ca.triu2symm(H_w)[columns, columns]],
                     ["x", "p", "lam_f", "lam_g"], ["grad_gamma_x", "hess_gamma_x_x"])}
-        fault = fatrop_options_fault(options)
-        if fault:
-            raise InputError(fault[1], file=self.label, field=f"solver.fatrop.{fault[0]}")
         settings = {**FATROP_DEFAULTS, **options, "print_level": 0 if quiet else 5}  # IPOPT's 5
         if "print_level" in options:
             settings["print_level"] = options["print_level"]
