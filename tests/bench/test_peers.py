@@ -53,6 +53,22 @@ def test_an_unverified_plan_misses_the_speed_target():
         in targets
 
 
+def test_the_fatrop_backend_is_reported_beside_planner():
+    """Its row in the problem's table, its repeat split (warm start + fatrop), and its time
+    against the IPOPT backend's in Targets, on the same grid (P3: the Hermite-Simpson pair)."""
+    results = _results()
+    fatrop = {**_entry("planner with fatrop", 0.03, 0.036), "iterations": 25,
+              "warm_start_s": [0.005] * 5, "replay_s": [0.1] * 5}
+    results["problems"]["P1"]["planner-fatrop"] = fatrop
+    text = markdown(results)
+    table = text[text.index("## P1"):text.index("## P2")]
+    assert "| planner with fatrop | 1.00 | 0.030 | 25 | optimal |" in table
+    assert "planner with fatrop: repeat 30.0 ms = warm start 5.0 ms + fatrop" in table
+    targets = text[text.index("## Targets"):]
+    assert "  - the fatrop backend on the same grid: planner with fatrop repeat 30.0 ms (25 " \
+           "iterations against 10), optimal: 1.5x the IPOPT backend's time" in targets
+
+
 def _refined(tool, repeat, J, intervals):
     entry = _entry(tool, repeat, J)
     return {**entry, "tool": f"{tool} (N = {intervals})", "intervals": intervals,

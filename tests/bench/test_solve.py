@@ -28,3 +28,24 @@ def test_ablation_solves_each_variant_that_applies():
                "cases": {}, "ablation": {"planar_3r_reactionless": entry}, "sweep": []}
     text = markdown(results, quick=True)
     assert "| planar_3r_reactionless | 50 | velocity defects |" in text
+
+
+def test_the_per_iteration_profile_splits_each_backends_time():
+    """Each backend's time per iteration split into parts that add up to its total (IPOPT's
+    from its timing statistics, fatrop's from its own), both in the report's table."""
+    from planner.bench.solve import PROFILE_ITERATIONS, _profile_section, iteration_profile
+
+    grids = []
+    for backend in ("ipopt", "fatrop"):
+        g = iteration_profile(PROBLEMS / "benchmarks/p2_flexible_2r.yaml", [], 25, backend)
+        ms = g["ms"]
+        assert g["backend"] == backend and 1 <= g["iterations"] <= PROFILE_ITERATIONS + 1
+        assert all(v >= 0.0 for v in ms.values()) and ms["total"] > 0.0
+        parts = sum(ms[k] for k in ("factorization", "back-solves", "analysis", "callbacks",
+                                    "rest"))
+        assert parts == pytest.approx(ms["total"], rel=1e-9)  # nothing clipped
+        grids.append(g)
+    lines = _profile_section({"profiles": {"P2": {"case": "p2.yaml", "overrides": [],
+                                                  "grids": grids}}})
+    assert any(line.startswith("| P2 | ipopt | 25 |") for line in lines)
+    assert any(line.startswith("| P2 | fatrop | 25 |") for line in lines)
