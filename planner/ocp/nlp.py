@@ -289,11 +289,15 @@ class CollocationNLP:
         if conserved:
             replaced = {coordinate for coordinate, _ in conserved}
             vel_defect = vel_defect[[i for i in range(self.layout.nv) if i not in replaced], :]
-            momentum = PointFunctions.of(self.system).momentum(self.conserved)
-            rows = [ca.vec(dv.mapped(momentum, self.transcription.intervals)(X[:, 1:]))]
+            rows = self._conserved_rows(X)
         defects = ca.vertcat(ca.vec(ca.vertcat(pos_defect, vel_defect)),
                              *[ca.vec(link) for link in links])
         return defects, rows
+
+    def _conserved_rows(self, X) -> list[ca.MX]:
+        """h_c(z_k) at knots 1..N, the conserved components ``self.conserved``."""
+        momentum = PointFunctions.of(self.system).momentum(self.conserved)
+        return [ca.vec(dv.mapped(momentum, self.transcription.intervals)(X[:, 1:]))]
 
     def _limit_rows(self, ends: tuple, h) -> ca.MX:
         """The active joints' position and velocity limits along the interpolant between the

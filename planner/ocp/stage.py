@@ -31,9 +31,7 @@ import casadi as ca
 import numpy as np
 
 from planner.errors import InputError
-from planner.ocp import derivatives as dv
 from planner.ocp.nlp import CollocationNLP, Layout, conserved_components
-from planner.ocp.points import PointFunctions
 from planner.trajectory import Trajectory
 
 
@@ -106,7 +104,13 @@ class StageNLP(CollocationNLP):
         return dataclasses.replace(layout, next_rows=layout.nv + len(self._replaced))
 
     def _ends(self, b: dict, h) -> tuple:
-        """Knot k's variables and F(x_k, u_k) in place of knot k+1's."""
+        """Knot k's variables and F(x_k, u_k) in place of knot k+1's (built once: every row
+        that reads knot k+1 reads the same expressions)."""
+        if getattr(self, "_ends_built", None) is None:
+            self._ends_built = self._substituted_ends(b, h)
+        return self._ends_built
+
+    def _substituted_ends(self, b: dict, h) -> tuple:
         nv, m = self.layout.nv, self.system.m
         X, Y, transcription = b["X"], b["Y"], self.transcription
         pos, vel, acc = X[:nv, :-1], X[nv:2 * nv, :-1], X[2 * nv:, :-1]
@@ -132,11 +136,7 @@ class StageNLP(CollocationNLP):
         h = self.transcription.steps(self.parameters.of(par, "T"))
         _, _, _, pos_next, vel_next, acc_next = self._ends(b, h)
         gaps = ca.vec(X[:, 1:] - ca.vertcat(pos_next, vel_next, acc_next))
-        rows = []
-        if conserved:
-            momentum = PointFunctions.of(self.system).momentum(self.conserved)
-            rows = [ca.vec(dv.mapped(momentum, self.transcription.intervals)(X[:, 1:]))]
-        return gaps, rows
+        return gaps, self._conserved_rows(X) if conserved else []
 
     def _variable_stages(self) -> np.ndarray:
         """Each variable's stage and role, as (stage, 0 for a state / 1 for a control)."""
