@@ -14,12 +14,18 @@ available, ``compiler_available()`` says so and callers keep the interpreted fun
 writes the functions' serializations beside the cache and starts a detached
 ``python -m planner.codegen`` that compiles them into the cache, for the next build (and for a
 built problem's next solve, which looks again). One pending marker per library keeps two
-processes from compiling the same one. Nothing starts in the background under CI
-(``CI`` set) or with ``PLANNER_BACKGROUND_COMPILE=0``; ``=1`` allows it even there.
+processes from compiling the same one. ``compile_later(functions)`` queues them instead, to
+start when the foreground work ends (the outermost ``foreground()`` block: a solve, a CLI
+command; or ``start_queued()``, or the process's exit): on this 2-core machine a compile at
+nice 19 beside a solve still slows it 1.8x (Kinova's interpreted IPOPT iterations 67 -> 120 ms,
+its first solve 4.4 -> 7.3 s: the compilers take the cores' caches and memory bandwidth).
+Nothing starts in the background under CI (``CI`` set) or with
+``PLANNER_BACKGROUND_COMPILE=0``; ``=1`` allows it even there.
 """
 
 from __future__ import annotations
 
+import atexit
 import hashlib
 import os
 import shutil
@@ -28,7 +34,8 @@ import subprocess
 import sys
 import threading
 import time
-from contextlib import ExitStack, suppress
+from collections.abc import Iterator
+from contextlib import ExitStack, contextmanager, suppress
 from pathlib import Path
 
 import casadi as ca
@@ -161,6 +168,55 @@ def compile_in_background(functions: list[ca.Function], flags: tuple[str, ...] =
                      process_group=0, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
                      stderr=subprocess.DEVNULL, close_fds=True)
     return libraries
+
+
+_queue_lock = threading.Lock()
+_queued: dict[Path, tuple[ca.Function, tuple[str, ...]]] = {}  # by library, in order
+_holds = [0]  # open foreground() blocks
+_at_exit = [False]
+
+
+def compile_later(functions: list[ca.Function], flags: tuple[str, ...] = FLAGS) -> list[Path]:
+    """Queue the functions for a background compile (``compile_in_background``) that starts when
+    the next outermost ``foreground()`` block ends (a build queues, its first solve starts the
+    compile), at ``start_queued()``, or at the process's exit; returns their libraries."""
+    libraries = [library_path(f, flags) for f in functions]
+    with _queue_lock:
+        for function, library in zip(functions, libraries, strict=True):
+            _queued.setdefault(library, (function, flags))
+        if not _at_exit[0]:
+            atexit.register(start_queued)  # a build never solved: compiled for the next run
+            _at_exit[0] = True
+    return libraries
+
+
+@contextmanager
+def foreground() -> Iterator[None]:
+    """Hold queued background compiles while the block runs (nested blocks: until the outermost
+    one ends), then start them."""
+    with _queue_lock:
+        _holds[0] += 1
+    try:
+        yield
+    finally:
+        with _queue_lock:
+            _holds[0] -= 1
+            done = _holds[0] == 0
+        if done:
+            start_queued()
+
+
+def start_queued() -> None:
+    """Start the queued compiles now (one detached process per flag set), where a background
+    compile is still allowed."""
+    with _queue_lock:
+        queued = list(_queued.values())
+        _queued.clear()
+    if not background_allowed():
+        return
+    for flags in dict.fromkeys(f for _, f in queued):
+        with suppress(OSError):  # e.g. at exit, the cache gone: the next run compiles
+            compile_in_background([function for function, f in queued if f == flags], flags)
 
 
 def _compile_pending(flags: tuple[str, ...], markers: list[Path]) -> None:

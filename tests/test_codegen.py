@@ -12,7 +12,7 @@ import pytest
 from support import ROOT
 
 from planner import codegen
-from planner.ocp import derivatives
+from planner.ocp import derivatives, pipeline
 from planner.ocp.pipeline import build
 
 FLEXIBLE_2R = ROOT / "problems/flexible_base/flexible_2r.yaml"
@@ -35,18 +35,19 @@ def _eventually(condition, timeout: float = 120.0) -> bool:
 
 def test_a_built_problem_swaps_in_the_background_compile(cache, monkeypatch):
     """``auto`` on an uncached set (P2's, small: below COMPILE_ABOVE), background allowed: the
-    first solve runs interpreted while a detached process compiles; the next solve of the same
-    built problem runs compiled, to the same plan (round-off apart), and a new build finds the
-    library at once."""
+    build queues the compile, the first solve runs interpreted and starts it as it ends (a
+    detached process); the next solve of the same built problem runs compiled, to the same
+    plan (round-off apart), and a new build finds the library at once."""
     monkeypatch.setenv("PLANNER_BACKGROUND_COMPILE", "1")
     problem = build(FLEXIBLE_2R)
     assert sum(f.n_instructions() for f in problem.nlp._parts["functions"]) \
         < derivatives.COMPILE_ABOVE
     assert not problem.nlp.compiled
     pending = problem.nlp._pending
-    assert pending and all(codegen.is_pending(lib) or lib.exists() for lib in pending)
+    assert pending and not any(codegen.is_pending(lib) or lib.exists() for lib in pending)
     first = problem.solve()
     assert not first.solver_stats["compiled"]
+    assert all(codegen.is_pending(lib) or lib.exists() for lib in pending)
     assert _eventually(lambda: all(lib.exists() for lib in pending))
     assert _eventually(lambda: not list(cache.rglob("*.pending")))
     second = problem.solve()
@@ -58,6 +59,34 @@ def test_a_built_problem_swaps_in_the_background_compile(cache, monkeypatch):
     assert np.allclose(second.trajectory.pos, first.trajectory.pos, rtol=0, atol=1e-9)
     again = build(FLEXIBLE_2R)
     assert again.nlp.compiled and again.nlp._pending is None
+
+
+def test_the_background_compile_starts_after_the_last_grid_is_solved(cache, monkeypatch):
+    """With ``intervals: auto`` refining (two grids here), the compile queued by the first
+    build starts once, after every grid's solve and replay: beside them it would slow them
+    (``codegen.compile_later``)."""
+    monkeypatch.setenv("PLANNER_BACKGROUND_COMPILE", "1")
+    events = []
+    solve_once = pipeline.solve_once
+
+    def recorded_solve(*args, **kwargs):
+        events.append("solve")
+        plan = solve_once(*args, **kwargs)
+        events.append("solved")
+        return plan
+
+    def recorded_compile(functions, flags=codegen.FLAGS):
+        events.append("compile")
+        return [codegen.library_path(f, flags) for f in functions]
+
+    monkeypatch.setattr(pipeline, "solve_once", recorded_solve)
+    monkeypatch.setattr(codegen, "compile_in_background", recorded_compile)
+    plan = pipeline.solve(ROOT / "problems/flexible_base/flexible_2r_reactionless.yaml",
+                          quiet=True)
+    assert len(plan.attempts) == 2
+    assert events == ["solve", "solved", "solve", "solved", "compile"]
+    codegen.start_queued()  # nothing left in the queue
+    assert events[-1] == "compile" and events.count("compile") == 1
 
 
 def test_nothing_runs_in_the_background_under_ci(cache, monkeypatch):

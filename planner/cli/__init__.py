@@ -11,7 +11,7 @@ import sys
 import warnings
 from collections.abc import Sequence
 
-from planner import interrupts
+from planner import codegen, interrupts
 from planner.cli.commands import parse_coordinates, parse_gain
 from planner.cli.parser import build_parser, join_vector_options
 from planner.errors import EXIT_BAD_INPUT, PlannerError, PlannerWarning
@@ -28,7 +28,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     with warnings.catch_warnings():
         warnings.showwarning = _show_warning
         try:  # in a worker thread: SIGINT and SIGTERM end it at once, exit 130 or 143
-            return interrupts.run(lambda: args.run(args), f"running {args.command}")
+            with codegen.foreground():  # a background compile starts as the command ends
+                return interrupts.run(lambda: args.run(args), f"running {args.command}")
         except PlannerError as error:
             print(f"planner: error: {error}", file=sys.stderr)
             return error.exit_code

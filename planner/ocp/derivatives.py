@@ -62,8 +62,10 @@ def maybe_compiled(functions: list[ca.Function], setting: bool | str, *, name: s
     (``codegen.background_allowed``): the first solve runs interpreted (P3: 25.6 ms per
     Hessian map against 2.1 ms compiled, ~0.6 s per solve, where the compile takes 6-12 s; P1:
     2.9 ms per Hessian against 0.9 ms, its solve 0.21 -> 0.17 s), and the next build, or the
-    next solve of this one, uses the library. Where nothing may run in the background (CI), a
-    large set compiles in the foreground and a small one stays interpreted."""
+    next solve of this one, uses the library. The compile starts when the first solve ends
+    (``codegen.compile_later``): beside it, the solve itself would run 1.8x slower. Where
+    nothing may run in the background (CI), a large set compiles in the foreground and a
+    small one stays interpreted."""
     if setting is False:
         return functions, False, None
     if not codegen.compiler_available():
@@ -90,7 +92,7 @@ def maybe_compiled(functions: list[ca.Function], setting: bool | str, *, name: s
                 print(f"planner: compiling the per-point derivatives of {name} in the "
                       f"background (cached in {codegen.cache_dir()}); interpreted meanwhile",
                       file=sys.stderr, flush=True)
-            return functions, False, codegen.compile_in_background(functions)
+            return functions, False, codegen.compile_later(functions)
     if not cached and not quiet:
         print(f"planner: compiling the per-point derivatives of {name} with "
               f"{codegen.compiler()} (once; cached in {codegen.cache_dir()})",

@@ -489,6 +489,8 @@ class CollocationNLP:
         same code; whether the compiled library is in use."""
         from planner import codegen
 
+        if self._pending:
+            codegen.start_queued()  # queued for after the first solve: wanted now
         end = time.monotonic() + timeout
         while self._pending and time.monotonic() < end:
             if self.upgrade():

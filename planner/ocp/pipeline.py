@@ -20,6 +20,7 @@ from typing import Any
 import numpy as np
 from pydantic import ValidationError
 
+from planner import codegen
 from planner.case import Case, format_validation_error, load_case
 from planner.errors import InputError
 from planner.interrupts import activity
@@ -107,8 +108,9 @@ class Problem:
         self.nlp.check(problem)
         self.nlp.upgrade()  # a background compile may have finished since the build
         spec = warm_start if motion else problem.settings.warm_start
-        return solve_once(self.nlp, problem, spec, quiet=quiet, extra=extra, cache=self._cache,
-                          case=case)
+        with codegen.foreground():  # the build's compile starts when this solve ends
+            return solve_once(self.nlp, problem, spec, quiet=quiet, extra=extra,
+                              cache=self._cache, case=case)
 
     def changed(self, *, start=None, goal=None, duration=None, objective: dict | None = None,
                 warm_start: str | None = None) -> Case:
@@ -177,6 +179,12 @@ def solve_refined(problem: Problem, *, refine: bool = False, quiet: bool = True,
     """``problem.solve(**changes)`` (start, goal, duration, objective, warm_start), then, with
     ``intervals: auto`` or ``refine``, refined alone while the replay fails a check (as
     ``solve``): the built problem stays on its grid, each refinement is a build of this case."""
+    with codegen.foreground():  # no compile beside the refinements' builds and solves
+        return _solve_refined(problem, refine=refine, quiet=quiet, extra=extra, **changes)
+
+
+def _solve_refined(problem: Problem, *, refine: bool, quiet: bool, extra: float,
+                   **changes: Any) -> Plan:
     plan = problem.solve(quiet=quiet, extra=extra, **changes)
     attempts = [_attempt(plan)]
     reason = "verified" if plan.verified else plan.status
