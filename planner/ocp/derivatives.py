@@ -179,9 +179,15 @@ def triplet(rows, cols, values, shape) -> ca.DM:
     keys = np.asarray(cols, dtype=np.int64) * shape[0] + np.asarray(rows, dtype=np.int64)
     unique, inverse = np.unique(keys, return_inverse=True)
     summed = np.bincount(inverse, weights=values, minlength=len(unique))
-    sp = ca.Sparsity.triplet(shape[0], shape[1], (unique % shape[0]).tolist(),
-                             (unique // shape[0]).tolist())
-    return ca.DM(sp, summed)
+    return ca.DM(_compressed(unique, shape), summed)
+
+
+def _compressed(keys: np.ndarray, shape) -> ca.Sparsity:
+    """The sparsity of the sorted, unique column-major keys (col * rows + row), built in
+    compressed form (``Sparsity.triplet`` sorts again: 30% of the scatter's build)."""
+    col = keys // shape[0]
+    colind = np.concatenate([[0], np.cumsum(np.bincount(col, minlength=shape[1]))])
+    return ca.Sparsity(shape[0], shape[1], colind.tolist(), (keys % shape[0]).tolist())
 
 
 def nonzeros(expr: ca.MX) -> ca.MX:
@@ -193,9 +199,7 @@ def _global_pattern(rows: np.ndarray, cols: np.ndarray, shape) -> tuple[ca.Spars
     """A CasADi sparsity holding (rows, cols), and each pair's position in its nonzeros."""
     keys = cols.astype(np.int64) * shape[0] + rows
     unique, inverse = np.unique(keys, return_inverse=True)  # column-major = CasADi's order
-    sp = ca.Sparsity.triplet(shape[0], shape[1], (unique % shape[0]).tolist(),
-                             (unique // shape[0]).tolist())
-    return sp, inverse
+    return _compressed(unique, shape), inverse
 
 
 def _expand_rows(A: PolynomialRows, rows: np.ndarray):

@@ -37,6 +37,7 @@ from planner.errors import InputError, StructureError
 from planner.interrupts import activity
 from planner.ocp import costs
 from planner.ocp import derivatives as dv
+from planner.ocp.multipliers import REFINE_OPTIONS, Multipliers
 from planner.ocp.points import PointFunctions
 from planner.ocp.problem import PlanningProblem, structure_change
 from planner.ocp.terminal import terminal_rows
@@ -413,14 +414,19 @@ class CollocationNLP:
             options[f"ipopt.{key}"] = value
         return options
 
-    def _solver(self, quiet: bool, cold: bool) -> ca.Function:
+    def _solver(self, quiet: bool, cold: bool, refine: bool = False) -> ca.Function:
         """The IPOPT solver of this NLP, quiet or printing, from the warm start as given or from
-        IPOPT's own initialization (``cold``: a start that is no guess); built on first use."""
-        key = (quiet, cold)
+        IPOPT's own initialization (``cold``: a start that is no guess), or from a refinement's
+        primal and dual start (``refine``: a small barrier, ``multipliers.REFINE_OPTIONS``, where
+        the case sets none of those options); built on first use."""
+        key = (quiet, cold, refine)
         if key not in self._solvers:
             options = {**self._options, "ipopt.print_level": 0 if quiet else 5}
             if "ipopt.print_level" in self._user_options:
                 options["ipopt.print_level"] = self._options["ipopt.print_level"]
+            if refine:
+                options.update({k: v for k, v in REFINE_OPTIONS.items()
+                                if k not in self._user_options})
             if cold:
                 options = {k: v for k, v in options.items()
                            if k not in WARM_START or k in self._user_options}
@@ -685,9 +691,10 @@ class CollocationNLP:
     # -- solving -------------------------------------------------------------------------------
 
     def solve(self, guess: np.ndarray | None, problem: PlanningProblem | None = None, *,
-              quiet: bool | None = None) -> dict:
+              quiet: bool | None = None, multipliers: Multipliers | None = None) -> dict:
         """IPOPT on ``problem`` (default: the one built for) from ``guess`` (None: IPOPT's own
-        start)."""
+        start); with ``multipliers`` (an earlier solve's, of the same task: a refinement),
+        from those too where they carry onto this grid (``planner.ocp.multipliers``)."""
         problem = problem or self.problem
         self.check(problem)
         start = time.perf_counter()
@@ -695,21 +702,56 @@ class CollocationNLP:
         lbg, ubg = self.constraint_bounds(problem)
         x0 = np.clip(np.zeros(self.layout.size) if guess is None else guess, lbw, ubw)
         scale = self.objective_scale()
-        solver = self._solver(self.quiet if quiet is None else quiet, cold=guess is None)
+        duals = self.carried(multipliers) if guess is not None else None
+        solver = self._solver(self.quiet if quiet is None else quiet, cold=guess is None,
+                              **({"refine": True} if duals else {}))
         par = self.parameters.values(problem, scale)
         solver_name = "IPOPT" if self.backend_name == "ipopt" else self.backend_name
+        start_duals = {"lam_g0": duals[0], "lam_x0": duals[1]} if duals else {}
         with activity(f"solving with {solver_name}"):
-            result = solver(x0=x0, p=par, lbx=lbw, ubx=ubw, lbg=lbg, ubg=ubg)
+            result = solver(x0=x0, p=par, lbx=lbw, ubx=ubw, lbg=lbg, ubg=ubg, **start_duals)
         stats = solver.stats()
         if stats.get("return_status") == "Invalid_Option":  # e.g. an HSL solver, no library
             raise InputError("IPOPT refused the options at run time (Invalid_Option; a linear "
                              "solver whose library is missing?)", file=problem.label,
                              field="solver.ipopt")
         w = np.array(result["x"]).ravel()
-        return {"w": w, "f": float(result["f"]) / scale,
+        blocks = self.multiplier_blocks()
+        found = None if blocks is None or "lam_g" not in result else Multipliers(
+            g=np.array(result["lam_g"]).ravel(), x=np.array(result["lam_x"]).ravel(),
+            blocks=blocks, transcription=self.transcription)
+        return {"w": w, "f": float(result["f"]) / scale, "multipliers": found,
                 "terms": self.objective_terms(w, problem),
                 "stats": {**stats, "objective_scale": scale, "backend": self.backend_name},
                 "solve_time": time.perf_counter() - start}
+
+    def multiplier_blocks(self) -> tuple[tuple, tuple] | None:
+        """How the rows of g and the entries of w lie along the grid: (name, rows per column,
+        kind) per block (``planner.ocp.multipliers``); None for a form whose multipliers are not
+        carried (separated midpoints, the stage form, another backend)."""
+        N = self.transcription.intervals
+        if self.backend_name != "ipopt" or self.layout.next_rows or \
+                self.layout.mid_rows > self.system.m or self.n_defects % N:
+            return None
+        rows = [("defects", self.n_defects // N, "interval")]
+        for kind in ("position", "velocity"):
+            rows += [(f"{kind}_limits_{c}", len(self._limited[kind]), "interval")
+                     for c in range(self._limit_counts[kind])]
+        rows += [("momentum", len(self.conserved), "knot1"),
+                 ("points", self.rows_per_point, "point"),
+                 ("terminal", self.g.shape[0] - self.first_point_row
+                  - self.rows_per_point * self.transcription.points, "one")]
+        kinds = {"X": "knot", "M": "interval", "tau": "point", "wrench": "point"}
+        entries = [(name, r, kinds.get(name, "one")) for name, r, c in self.layout.sizes()
+                   if r * c]
+        return tuple(b for b in rows if b[1]), tuple(entries)
+
+    def carried(self, multipliers: Multipliers | None) -> tuple[np.ndarray, np.ndarray] | None:
+        """An earlier solve's multipliers on this grid (None where they do not carry)."""
+        blocks = self.multiplier_blocks()
+        if multipliers is None or blocks is None:
+            return None
+        return multipliers.on(blocks, self.transcription)
 
     def guess_from(self, traj: Trajectory, tau: np.ndarray, wrench: np.ndarray | None, T: float,
                    p_eq: np.ndarray | None) -> np.ndarray:

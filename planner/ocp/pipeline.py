@@ -37,11 +37,14 @@ from planner.trajectory import Trajectory
 
 
 def solve_once(nlp: CollocationNLP, problem: PlanningProblem, warm_start, *, quiet: bool = True,
-               extra: float = 3.0, cache: dict | None = None, case: Case | None = None) -> Plan:
-    """Warm start, IPOPT, the plan read back, its replay: the one solve sequence."""
+               extra: float = 3.0, cache: dict | None = None, case: Case | None = None,
+               multipliers: bool = False) -> Plan:
+    """Warm start, IPOPT, the plan read back, its replay: the one solve sequence
+    (``multipliers``: IPOPT starts from a warm-start plan's multipliers too)."""
     with activity("computing the warm start"):
         guess = initial_guess(nlp, problem, warm_start, cache)
-    raw = nlp.solve(guess.pop("w"), problem, quiet=quiet)
+    duals = getattr(warm_start, "multipliers", None) if multipliers else None
+    raw = nlp.solve(guess.pop("w"), problem, quiet=quiet, multipliers=duals)
     plan = make_plan(nlp, raw, guess, problem)
     plan.case = case
     with activity("replaying the plan"):
@@ -92,7 +95,8 @@ class Problem:
         return self.nlp.transcription
 
     def solve(self, *, start=None, goal=None, duration=None, objective: dict | None = None,
-              warm_start=None, quiet: bool = True, extra: float = 3.0) -> Plan:
+              warm_start=None, quiet: bool = True, extra: float = 3.0,
+              multipliers: bool = False) -> Plan:
         """Solve again from a fresh warm start, without rebuilding the NLP.
 
         ``start``, ``goal``: active coordinates (list in coordinate order or ``{name: value}``);
@@ -100,7 +104,10 @@ class Problem:
         ``duration``: T, or ``{min, max}`` for a free-time case. ``objective``: ``{term:
         weight}`` for terms non-zero at build (the others keep the case's weights).
         ``warm_start``: ``reactionless``, ``linear``, ``none``, a ``Plan`` or a plan's
-        ``Trajectory`` (all coordinates, passive first; e.g. a neighbour's, in a sweep)."""
+        ``Trajectory`` (all coordinates, passive first; e.g. a neighbour's, in a sweep).
+        ``multipliers``: with a ``Plan`` of the same task (this case on another grid: a
+        refinement), start IPOPT from its multipliers too, at a small barrier
+        (``planner.ocp.multipliers``)."""
         motion = isinstance(warm_start, (Plan, Trajectory))
         case = self.changed(start=start, goal=goal, duration=duration, objective=objective,
                             warm_start=None if motion else warm_start)
@@ -110,7 +117,7 @@ class Problem:
         spec = warm_start if motion else problem.settings.warm_start
         with codegen.foreground():  # the build's compile starts when this solve ends
             return solve_once(self.nlp, problem, spec, quiet=quiet, extra=extra,
-                              cache=self._cache, case=case)
+                              cache=self._cache, case=case, multipliers=multipliers)
 
     def changed(self, *, start=None, goal=None, duration=None, objective: dict | None = None,
                 warm_start: str | None = None) -> Case:
@@ -200,7 +207,8 @@ def _solve_refined(problem: Problem, *, refine: bool, quiet: bool, extra: float,
                     "intervals"
                 break
             refined = problem.remeshed(mesh, plan)
-            candidate = refined.solve(quiet=quiet, extra=extra, warm_start=plan)
+            candidate = refined.solve(quiet=quiet, extra=extra, warm_start=plan,
+                                      multipliers=True)
             attempts.append(_attempt(candidate))
             if candidate.status in ("failed", "infeasible"):  # keep the converged plan
                 reason = f"the solve on {candidate.transcription.intervals} intervals " \

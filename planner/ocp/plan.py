@@ -52,6 +52,7 @@ class Plan:
     case: Any = None  # the case this plan solves (as validated), for its record
     verification: dict[str, Check] = field(default_factory=dict)  # the gate's checks
     refinement: dict = field(default_factory=dict)  # requested grid, refinements, why it ended
+    multipliers: Any = field(default=None, repr=False)  # IPOPT's, for a refinement's start
 
     @property
     def failed_checks(self) -> list[str]:
@@ -126,7 +127,8 @@ def make_plan(nlp, raw: dict, warm: dict, problem: PlanningProblem | None = None
                 ipopt_status=ipopt_status, iterations=int(stats.get("iter_count", 0)),
                 build_time_s=nlp.build_time, solve_time_s=raw["solve_time"], trajectory=traj,
                 tau=tau, objective={"total": raw["f"], **raw["terms"]},
-                warm_start=warm, solver_stats=solver_stats, p_equilibrium=p_eq)
+                warm_start=warm, solver_stats=solver_stats, p_equilibrium=p_eq,
+                multipliers=raw.get("multipliers"))
 
 
 def verify(plan: Plan, extra: float = 3.0, cache: dict | None = None) -> Plan:

@@ -1,0 +1,123 @@
+"""A refinement's dual start: an earlier solve's multipliers carried onto the refined grid,
+checked against the refined solve's own converged multipliers and by what IPOPT does with
+them (the same optimum, fewer iterations)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from support import PROBLEMS
+
+from planner.case import load_case
+from planner.model.urdf import build_system
+from planner.ocp import multipliers as mm
+from planner.ocp import pipeline
+from planner.ocp.mesh import refined_mesh
+from planner.ocp.nlp import CollocationNLP
+from planner.ocp.problem import build_problem
+from planner.ocp.stage import StageNLP
+
+P1 = PROBLEMS / "free_floating/planar_3r.yaml"  # 50 -> 52 intervals on its first refinement
+
+
+def _nlp(path, method=None, **options) -> CollocationNLP:
+    case = load_case(path)
+    case.solver.compile = False
+    if method:
+        case.transcription.method = method
+    return CollocationNLP(build_problem(case, build_system(case)), quiet=True, **options)
+
+
+@pytest.mark.parametrize("path, method", [
+    (P1, None),  # a free base: momentum rows at knots 1..N
+    (PROBLEMS / "flexible_base/flexible_2r_reactionless.yaml", None),  # the lifted base wrench
+    (PROBLEMS / "flexible_base/flexible_2r_vibrating.yaml", None),  # p_eq
+    (PROBLEMS / "flexible_base/flexible_2r_task.yaml", None),  # terminal rows
+    (P1, "trapezoidal"),  # no midpoints
+])
+def test_the_blocks_lay_out_every_row_and_variable(path, method):
+    nlp = _nlp(path, method)
+    g_blocks, w_blocks = nlp.multiplier_blocks()
+    T = nlp.transcription
+    assert sum(r * mm.columns(k, T) for _, r, k in g_blocks) == nlp.g.shape[0]
+    assert sum(r * mm.columns(k, T) for _, r, k in w_blocks) == nlp.layout.size
+    rng = np.random.default_rng(0)
+    g, x = rng.standard_normal(nlp.g.shape[0]), rng.standard_normal(nlp.layout.size)
+    same = mm.Multipliers(g=g, x=x, blocks=(g_blocks, w_blocks), transcription=T)
+    lam_g, lam_x = nlp.carried(same)  # onto its own grid: unchanged
+    assert np.array_equal(lam_g, g) and np.array_equal(lam_x, x)
+
+
+def test_forms_that_do_not_carry_them():
+    assert _nlp(P1, midpoints="separated").multiplier_blocks() is None
+    case = load_case(P1)
+    case.solver.compile = False
+    stage = StageNLP(build_problem(case, build_system(case)), quiet=True)
+    assert stage.multiplier_blocks() is None
+    other = _nlp(PROBLEMS / "flexible_base/flexible_2r.yaml")
+    nlp = _nlp(P1)
+    foreign = mm.Multipliers(g=np.zeros(other.g.shape[0]), x=np.zeros(other.layout.size),
+                             blocks=other.multiplier_blocks(),
+                             transcription=other.transcription)
+    assert nlp.carried(foreign) is None  # another structure: the motion alone
+
+
+@pytest.fixture(scope="module")
+def refinement():
+    """P1 solved on 50 intervals (unverified: its replay asks for more), the refined build,
+    and the refined solve from the motion alone and from the motion and the multipliers."""
+    problem = pipeline.build(P1)
+    plan = problem.solve()
+    assert plan.status == "unverified"
+    refined = problem.remeshed(refined_mesh(plan), plan)
+    motion = refined.solve(warm_start=plan)
+    both = refined.solve(warm_start=plan, multipliers=True)
+    return plan, refined, motion, both
+
+
+def test_carried_multipliers_approximate_the_refined_solves_own(refinement):
+    """Each block of the carried lam_g against the refined optimum's, relative (2-norm):
+    measured 3.8% (defects) and 9.3% (point rows) on P1's 50 -> 52; without the quadrature
+    scaling the point rows would be 32% off."""
+    plan, refined, _, both = refinement
+    T = refined.nlp.transcription
+    g_blocks = refined.nlp.multiplier_blocks()[0]
+    lam_g, _ = refined.nlp.carried(plan.multipliers)
+    own = both.multipliers.g
+    errors, start = {}, 0
+    for name, rows, kind in g_blocks:
+        count = rows * mm.columns(kind, T)
+        a, b = lam_g[start:start + count], own[start:start + count]
+        errors[name] = np.linalg.norm(a - b) / np.linalg.norm(b)
+        if name == "points":
+            source = mm._point_sources(plan.transcription, T)
+            unscaled = (a.reshape(-1, rows) / (T.quadrature() / plan.transcription.quadrature()
+                                               [source])[:, None]).ravel()
+            errors["points unscaled"] = np.linalg.norm(unscaled - b) / np.linalg.norm(b)
+        start += count
+    assert errors["defects"] < 0.05
+    assert errors["points"] < 0.12
+    assert errors["points unscaled"] > 2 * errors["points"]
+
+
+def test_a_refinement_started_from_them_finds_the_same_optimum_sooner(refinement):
+    """Measured: 3 iterations against 12 from the motion alone, J equal to 1e-10."""
+    _, _, motion, both = refinement
+    assert both.status == motion.status == "optimal"
+    assert both.objective["total"] == pytest.approx(motion.objective["total"], rel=1e-8)
+    assert both.iterations * 2 <= motion.iterations
+    assert np.allclose(both.trajectory.pos, motion.trajectory.pos, rtol=0, atol=1e-5)
+
+
+def test_the_pipelines_refinements_start_from_them(monkeypatch):
+    seen = []
+    original = CollocationNLP.solve
+
+    def recorded(self, guess, problem=None, *, quiet=None, multipliers=None):
+        seen.append(multipliers is not None and self.carried(multipliers) is not None)
+        return original(self, guess, problem, quiet=quiet, multipliers=multipliers)
+
+    monkeypatch.setattr(CollocationNLP, "solve", recorded)
+    plan = pipeline.solve(P1, quiet=True)
+    assert len(plan.attempts) >= 2 and plan.verified
+    assert seen == [False] + [True] * (len(plan.attempts) - 1)
