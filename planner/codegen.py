@@ -61,9 +61,21 @@ def compiler_available() -> bool:
 FLAGS = ("-O1", "-fno-tree-dominator-opts")
 
 
+_serialized: dict[int, tuple[ca.Function, str]] = {}  # by id, the function held (ids unique)
+
+
+def serialized(function: ca.Function) -> str:
+    """``function.serialize()``, once per function object (Kinova's four per-point functions:
+    60 ms each time)."""
+    key = id(function)
+    if key not in _serialized:
+        _serialized[key] = (function, function.serialize())
+    return _serialized[key][1]
+
+
 def library_path(function: ca.Function, flags: tuple[str, ...] = FLAGS) -> Path:
     """Where the compiled library of ``function`` is cached (keyed by its serialization)."""
-    digest = hashlib.sha256(function.serialize().encode() + " ".join(flags).encode())
+    digest = hashlib.sha256(serialized(function).encode() + " ".join(flags).encode())
     return cache_dir() / f"{function.name()}_{digest.hexdigest()[:24]}.so"
 
 
@@ -157,7 +169,7 @@ def compile_in_background(functions: list[ca.Function], flags: tuple[str, ...] =
         except FileExistsError:
             continue
         with os.fdopen(descriptor, "w") as handle:
-            handle.write(function.serialize())  # the marker holds the function to compile
+            handle.write(serialized(function))  # the marker holds the function to compile
         markers.append(str(marker))
     if not markers:
         return libraries

@@ -403,9 +403,10 @@ def _first_solve_section(results: dict) -> list[str]:
              "(symbolic functions, transcription, derivative assembly; a foreground C compile is "
              "listed apart and included); warm start; IPOPT; the replay and its checks; the "
              "rest (start-up, plans, refinement decisions). Where `solver.compile: auto` meets "
-             "large uncached derivatives, the first solve runs them interpreted and compiles "
-             "them in the background for the next run (**background** = how long that compile "
-             "ran on after the first solve ended).", "",
+             "large uncached derivatives, the first solve runs them interpreted and, as it ends, "
+             "starts their compile in the background for the next run (**background** = how "
+             "long that compile ran on after the first solve ended). A refinement's solve "
+             "starts from the last grid's motion and multipliers.", "",
              "| case | grids | import | " + " | ".join(n for n, _ in FIRST_PHASES)
              + " | rest | first [s] | background [s] |",
              "|---|---|---|" + "---|" * len(FIRST_PHASES) + "---|---|---|"]
@@ -585,7 +586,7 @@ def _targets(results: dict) -> str:
         d = sp["warm_starts"]["reactionless"]
         out.append(f"- spatial 7-DOF on a 6-DOF free base, {sp['intervals']} intervals: repeat "
                    f"{d['repeat_s']:.2f} s, first {sp['first']['wall_s']:.2f} s, its "
-                   "per-point derivatives interpreted while they compile in the background "
+                   "per-point derivatives interpreted, compiled in the background once it ends "
                    "(target < 5 s).")
     for name in REAL_ARMS_ON_SPATIAL_BASES:
         c = cases.get(name)

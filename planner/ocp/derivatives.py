@@ -11,13 +11,16 @@ Hermite-Simpson midpoint states depend on h = T / N: ``A = A0 + T A1`` (``A0 + T
 A2`` in the stage form, whose midpoints read knot k+1 as F(x_k, u_k)). The scatter matrices
 are therefore polynomials in T, ``S = S0 + T S1`` for the Jacobian and ``S0 + T S1 + T^2 S2``
 for the Hessian (twice the degree of A), on one sparsity pattern; the linear defects' Jacobian
-and the quadratic objective's Hessian are small SX functions of the parameters.
+and the quadratic objective's Hessian are small SX functions of the parameters. Each matrix is
+one ``Assembly``: every part's source values (per power of T) stacked, times one constant
+matrix.
 """
 
 from __future__ import annotations
 
 import os
 import sys
+from dataclasses import dataclass
 
 import casadi as ca
 import numpy as np
@@ -211,17 +214,79 @@ def _expand_rows(A: PolynomialRows, rows: np.ndarray):
     return request, A.indices[entry], entry
 
 
-def _scatter(rows, cols, src, coefficients: list[np.ndarray], n_src: int, shape):
-    """Scatter matrices S_d, one per power of T, on one global sparsity: nz(global) =
-    sum_d T^d S_d @ source values (duplicates summed)."""
-    keep = np.any([c != 0.0 for c in coefficients], axis=0)
-    rows, cols, src = rows[keep], cols[keep], src[keep]
-    sp, position = _global_pattern(rows, cols, shape)
-    return [triplet(position, src, c[keep], (sp.nnz(), n_src)) for c in coefficients], sp
+@dataclass(frozen=True)
+class Entries:
+    """Entries of a sparse matrix, each one source value times a polynomial in T:
+    ``M[rows[e], cols[e]] += sum_d T^d coefficients[d][e] * source[src[e]]`` (duplicates
+    summed)."""
+
+    rows: np.ndarray
+    cols: np.ndarray
+    src: np.ndarray
+    coefficients: list[np.ndarray]  # one per power of T
+    n_src: int
+
+    @classmethod
+    def of(cls, rows, cols, src, coefficients: list[np.ndarray], n_src: int) -> Entries:
+        """Without the entries whose polynomial is zero."""
+        keep = np.any([c != 0.0 for c in coefficients], axis=0)
+        return cls(np.asarray(rows)[keep], np.asarray(cols)[keep], np.asarray(src)[keep],
+                   [np.asarray(c, dtype=float)[keep] for c in coefficients], n_src)
+
+    @classmethod
+    def constant(cls, rows, cols, n_src: int | None = None, src=None) -> Entries:
+        """Entries of coefficient 1 (source e for entry e unless ``src`` says)."""
+        rows = np.asarray(rows, dtype=np.int64)
+        src = np.arange(len(rows)) if src is None else np.asarray(src, dtype=np.int64)
+        return cls(rows, np.asarray(cols, dtype=np.int64), src, [np.ones(len(rows))],
+                   len(rows) if n_src is None else n_src)
+
+    @classmethod
+    def of_sparsity(cls, sp: ca.Sparsity, row_offset: int = 0, columns=None) -> Entries:
+        """One entry per structural nonzero of ``sp`` (source = its nonzero index), rows
+        shifted by ``row_offset``, columns renamed by ``columns`` (a selection)."""
+        rows, cols = (np.array(v, dtype=np.int64) for v in sp.get_triplet())
+        if columns is not None:
+            cols = np.asarray(columns)[cols]
+        return cls.constant(row_offset + rows, cols, sp.nnz())
+
+
+class Assembly:
+    """A sparse matrix summed from parts (``Entries`` over each part's source values) by one
+    product with a constant matrix: ``nz(M) = S @ [v_1; T v_1; ...; v_2; ...]``, one block per
+    part and power of T. One product instead of one per part and power and the sums of their
+    patterns: Kinova's compiled Hessian call 14-17 -> 8.7-9.2 ms (its per-point map: 3.6 ms),
+    its Jacobian 8-9 -> 5.1 ms; P1's callbacks 36 -> 23 ms per solve (IPOPT's statistics)."""
+
+    def __init__(self, shape: tuple[int, int], parts: list[Entries]) -> None:
+        rows, cols, src, coefficients, self.blocks = [], [], [], [], []
+        offset = 0
+        for index, part in enumerate(parts):
+            r, c = part.rows, part.cols
+            for degree, coefficient in enumerate(part.coefficients):
+                used = coefficient != 0.0
+                if not np.any(used):
+                    continue
+                rows.append(r[used])
+                cols.append(c[used])
+                src.append(offset + part.src[used])
+                coefficients.append(coefficient[used])
+                self.blocks.append((index, degree))
+                offset += part.n_src
+        rows, cols = np.concatenate(rows), np.concatenate(cols)
+        self.pattern, position = _global_pattern(rows, cols, shape)
+        self.S = triplet(position, np.concatenate(src), np.concatenate(coefficients),
+                         (self.pattern.nnz(), offset))
+
+    def __call__(self, values: list[ca.MX], T) -> ca.MX:
+        """The matrix for the parts' source values (in the parts' order) and duration T."""
+        sources = [values[index] if degree == 0 else T**degree * values[index]
+                   for index, degree in self.blocks]
+        return ca.sparsity_cast(ca.mtimes(self.S, ca.vertcat(*sources)), self.pattern)
 
 
 def jacobian_scatter(A: PolynomialRows, z_size: int, J_sp: ca.Sparsity,
-                     row_offsets: np.ndarray, K: int, n_rows: int):
+                     row_offsets: np.ndarray, K: int) -> Entries:
     """Scatter of the per-point Jacobians J_j (pattern J_sp) into the rows J_j A_j of jac_g."""
     J_rows, J_cols = (np.array(v) for v in J_sp.get_triplet())
     nnz_pt = len(J_rows)
@@ -231,10 +296,10 @@ def jacobian_scatter(A: PolynomialRows, z_size: int, J_sp: ca.Sparsity,
     rows = row_offsets[point[request]] + J_rows[local[request]]
     src = point[request] * nnz_pt + local[request]
     coefficients = [d[entry] for d in A.data[:A.degree + 1]]
-    return _scatter(rows, cols, src, coefficients, nnz_pt * K, (n_rows, A.shape[1]))
+    return Entries.of(rows, cols, src, coefficients, nnz_pt * K)
 
 
-def hessian_scatter(A: PolynomialRows, z_size: int, H_sp: ca.Sparsity, K: int):
+def hessian_scatter(A: PolynomialRows, z_size: int, H_sp: ca.Sparsity, K: int) -> Entries:
     """Scatter of the per-point Hessians H_j (full pattern H_sp) into triu(sum A_j^T H_j A_j)."""
     H_rows, H_cols = (np.array(v) for v in H_sp.get_triplet())
     nnz_pt = len(H_rows)
@@ -250,20 +315,10 @@ def hessian_scatter(A: PolynomialRows, z_size: int, H_sp: ca.Sparsity, K: int):
     e2 = A.indptr[r2[k]] + t % len2[k]
     g1, g2 = A.indices[e1], A.indices[e2]
     upper = g1 <= g2
-    nw = A.shape[1]
     src = (point[k] * nnz_pt + local[k])[upper]
     e1, e2 = e1[upper], e2[upper]
     a = [d[e1] for d in A.data[:A.degree + 1]]
     b = [d[e2] for d in A.data[:A.degree + 1]]
     products = [sum(a[i] * b[d - i] for i in range(max(0, d - A.degree), min(d, A.degree) + 1))
                 for d in range(2 * A.degree + 1)]  # (sum_i T^i a_i)(sum_j T^j b_j)
-    return _scatter(g1[upper], g2[upper], src, products, nnz_pt * K, (nw, nw))
-
-
-def scattered(S: list[ca.DM], pattern: ca.Sparsity, values: ca.MX, T) -> ca.MX:
-    """sum_d T^d S_d @ values, as a matrix of the given pattern."""
-    total = ca.mtimes(S[0], values)
-    for degree, S_d in enumerate(S[1:], start=1):
-        if S_d.nnz():
-            total = total + T**degree * ca.mtimes(S_d, values)
-    return ca.sparsity_cast(total, pattern)
+    return Entries.of(g1[upper], g2[upper], src, products, nnz_pt * K)

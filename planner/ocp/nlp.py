@@ -507,75 +507,98 @@ class CollocationNLP:
         return self.compiled
 
     def _derivative_functions(self, compiled: list[ca.Function]) -> dict:
-        """``jac_g`` and ``hess_lag`` over the per-point functions ``compiled`` (the scatter
-        matrices are computed once, reused by ``upgrade``)."""
+        """``jac_g`` and ``hess_lag`` over the per-point functions ``compiled``, each one
+        ``Assembly`` of its parts (built once, reused by ``upgrade``): the point rows, the
+        lifted variables' -I, the linear rows, the terminal rows, the momentum rows; the
+        points' Lagrangian, the quadratic objective, the terminal Lagrangian, the momentum."""
         parts, w, par = self._parts, self.w, self.parameters.mx
         A, u, nw, K = parts["A"], parts["u"], self.layout.size, self.transcription.points
         # compiled code runs 5-15x faster than CasADi's interpreter: that much less work to
         # share between threads
         work = [f.n_instructions() / (dv.COMPILED_SPEEDUP if self.compiled else 1.0)
                 for f in parts["functions"]]
-        z_size = 3 * self.layout.nv
+        z_size, ng = 3 * self.layout.nv, self.g.shape[0]
         T = self.parameters.of(par, "T")
         Zm = ca.reshape(self._points, z_size, K)
-        jac, hess, lam_f, lam_g = self._point_derivatives(A, compiled, work, Zm, T)
+        lam_f, lam_g = ca.MX.sym("lam_f"), ca.MX.sym("lam_g", ng)
         weight_f = lam_f * self.scale  # the objective's weight in the Lagrangian
+        jac, hess = self._point_derivatives(A, compiled, work, Zm, lam_g)
+        D, Q = parts["D"](par), parts["Q"](par)
+        jac.append((lambda: dv.Entries.of_sparsity(parts["D"].sparsity_out(0)), dv.nonzeros(D)))
+        hess.append((lambda: dv.Entries.of_sparsity(parts["Q"].sparsity_out(0)),
+                     weight_f * dv.nonzeros(Q)))
         jac_T, hess_T = self._terminal_derivatives(u, parts["U"], weight_f, lam_g)
-        jac = jac + ca.vertcat(parts["D"](par),
-                               ca.MX(self.g.shape[0] - self.n_linear - jac_T.shape[0], nw),
-                               jac_T)
-        hess = hess + weight_f * parts["Q"](par) + hess_T
+        jac += jac_T
+        hess += hess_T
         if self.conserved:
             jac_h, hess_h = self._momentum_derivatives(A, compiled[2:], work[2:], Zm, lam_g)
-            jac, hess = jac + jac_h, hess + hess_h
-        return {"jac_g": ca.Function("jac_g", [w, par], [self.g, jac]),
-                "hess_lag": ca.Function("hess_lag", [w, par, lam_f, lam_g], [hess])}
+            jac.append(jac_h)
+            hess.append(hess_h)
+        return {"jac_g": ca.Function("jac_g", [w, par], [self.g, self._assembled(
+                    "jac", (ng, nw), jac, T)]),
+                "hess_lag": ca.Function("hess_lag", [w, par, lam_f, lam_g], [self._assembled(
+                    "hess", (nw, nw), hess, T)])}
 
-    def _scatter(self, key: str, make):
-        """A scatter matrix and its global pattern, computed once per NLP."""
+    def _assembled(self, key: str, shape, parts: list, T) -> ca.MX:
+        """The matrix of ``parts`` ((entries maker, source values) pairs, the entries made
+        once per NLP)."""
         scatters = self._parts["scatters"]
         if key not in scatters:
-            scatters[key] = make()
-        return scatters[key]
+            scatters[key] = dv.Assembly(shape, [make() for make, _ in parts])
+        return scatters[key]([values for _, values in parts], T)
 
-    def _point_derivatives(self, A, compiled, work, Zm, T):
-        """The point rows' Jacobian (scattered, plus the constant -I of the lifted variables)
-        and their Hessian, with the multiplier symbols."""
+    def _point_derivatives(self, A, compiled, work, Zm, lam_g) -> tuple[list, list]:
+        """The point rows' Jacobian parts (the per-point Jacobians, the constant -I of the
+        lifted variables) and their Lagrangian's Hessian part."""
         K, z_size, rows_pt = self.transcription.points, 3 * self.layout.nv, self.rows_per_point
         jac_pt, hess_pt = compiled[:2]
-        ng = self.g.shape[0]
         row_offsets = np.arange(K) * rows_pt + self.first_point_row
-        S_J, J_global = self._scatter("J", lambda: dv.jacobian_scatter(
-            A, z_size, jac_pt.sparsity_out(0), row_offsets, K, ng))
-        S_H, H_global = self._scatter("H", lambda: dv.hessian_scatter(
-            A, z_size, hess_pt.sparsity_out(0), K))
         J_vals = dv.nonzeros(dv.mapped(jac_pt, K, work[0])(Zm))
-        jac = dv.scattered(S_J, J_global, J_vals, T) + self._lifted_jacobian()
-        lam_f, lam_g = ca.MX.sym("lam_f"), ca.MX.sym("lam_g", ng)
         first = self.first_point_row
         lam_pts = ca.reshape(lam_g[first:first + rows_pt * K], rows_pt, K)
         lift_wrench = self.layout.n_wrench > 0
         lam_dynamics = lam_pts[:PointFunctions.of(self.system).constraint_rows(lift_wrench), :]
         H_vals = dv.nonzeros(dv.mapped(hess_pt, K, work[1])(Zm, lam_dynamics))
-        return jac, dv.scattered(S_H, H_global, H_vals, T), lam_f, lam_g
+        lifted = self._lifted_entries()
+        jac = [(lambda: dv.jacobian_scatter(A, z_size, jac_pt.sparsity_out(0), row_offsets, K),
+                J_vals),
+               (lambda: lifted, -ca.DM.ones(lifted.n_src))]
+        hess = [(lambda: dv.hessian_scatter(A, z_size, hess_pt.sparsity_out(0), K), H_vals)]
+        return jac, hess
 
-    def _terminal_derivatives(self, u, U, weight_f, lam_g):
+    def _terminal_derivatives(self, u, U, weight_f, lam_g) -> tuple[list, list]:
         """The terminal rows' Jacobian and the terminal Lagrangian's Hessian (small, dense in
-        u), mapped to w by the selection U."""
+        u) as parts on w: u = U w is a selection (knot N's positions and rates, p_eq)."""
         end, par = self.terminal, self.parameters.mx
         rows_g = end["rows"].g
         n_T = rows_g.shape[0]
         us, ps = end["u"], self.parameters.sx
-        nw = self.layout.size
+        U_rows, U_cols = (np.array(v) for v in U.sparsity().get_triplet())
+        if not (len(U_rows) == U.shape[0] and np.array_equal(np.sort(U_rows),
+                                                             np.arange(U.shape[0]))
+                and np.all(np.array(U.nonzeros()) == 1.0)):
+            raise AssertionError("the terminal variables are not a selection of w")
+        selection = np.empty(U.shape[0], dtype=np.int64)
+        selection[U_rows] = U_cols
         jac_T_fn = ca.Function("jac_T", [us, ps], [ca.jacobian(rows_g, us)])
-        jac_T = ca.mtimes(jac_T_fn(u, par), U) if n_T else ca.MX(0, nw)
         sigma, mu = ca.SX.sym("sigma"), ca.SX.sym("mu", n_T)
         L_T = sigma * end["cost"] + ca.dot(mu, rows_g)
         hess_T_fn = ca.Function("hess_T", [us, sigma, mu, ps], [ca.hessian(L_T, us)[0]])
         H_T = hess_T_fn(u, weight_f, lam_g[self.g.shape[0] - n_T:], par)
-        return jac_T, ca.triu(ca.mtimes(ca.mtimes(U.T, H_T), U))
 
-    def _momentum_derivatives(self, A, compiled, work, Zm, lam_g):
+        def upper() -> dv.Entries:  # H_T is symmetric (full pattern): its upper part on w
+            r, c = (np.array(v, dtype=np.int64) for v in
+                    hess_T_fn.sparsity_out(0).get_triplet())
+            keep = np.flatnonzero(selection[r] <= selection[c])
+            return dv.Entries.constant(selection[r][keep], selection[c][keep],
+                                       hess_T_fn.sparsity_out(0).nnz(), src=keep)
+
+        jac = [(lambda: dv.Entries.of_sparsity(jac_T_fn.sparsity_out(0), self.g.shape[0] - n_T,
+                                               selection),
+                dv.nonzeros(jac_T_fn(u, par)))] if n_T else []
+        return jac, [(upper, dv.nonzeros(H_T))]
+
+    def _momentum_derivatives(self, A, compiled, work, Zm, lam_g) -> tuple[tuple, tuple]:
         """The momentum rows at knots 1..N (points 1..N of A, pure selections of w)."""
         jac_h, hess_h = compiled
         N, n_c = self.transcription.intervals, len(self.conserved)
@@ -583,20 +606,16 @@ class CollocationNLP:
         A_knots = A.rows(z_size, (N + 1) * z_size)
         assert A_knots.degree == 0, "knot values are variables, whatever T"
         Z_knots = Zm[:, 1:N + 1]
-        ng = self.g.shape[0]
-        S_Jh, Jh_global = self._scatter("Jh", lambda: dv.jacobian_scatter(
-            A_knots, z_size, jac_h.sparsity_out(0), self.n_linear + np.arange(N) * n_c, N, ng))
         J_h = dv.nonzeros(dv.mapped(jac_h, N, work[0])(Z_knots))
         lam_h = ca.reshape(lam_g[self.n_linear:self.first_point_row], n_c, N)
-        S_Hh, Hh_global = self._scatter("Hh", lambda: dv.hessian_scatter(
-            A_knots, z_size, hess_h.sparsity_out(0), N))
         H_h = dv.nonzeros(dv.mapped(hess_h, N, work[1])(Z_knots, lam_h))
-        return (dv.scattered(S_Jh, Jh_global, J_h, None),
-                dv.scattered(S_Hh, Hh_global, H_h, None))
+        return ((lambda: dv.jacobian_scatter(A_knots, z_size, jac_h.sparsity_out(0),
+                                             self.n_linear + np.arange(N) * n_c, N), J_h),
+                (lambda: dv.hessian_scatter(A_knots, z_size, hess_h.sparsity_out(0), N), H_h))
 
-    def _lifted_jacobian(self) -> ca.DM:
-        """The constant -I of the point rows ``tau(z_j) - tau_j`` (and wrench) in the lifted
-        variables, as a sparse block of jac_g."""
+    def _lifted_entries(self) -> dv.Entries:
+        """Where the constant -I of the point rows ``tau(z_j) - tau_j`` (and wrench) in the
+        lifted variables lies in jac_g (source values: -1)."""
         layout, m = self.layout, self.system.m
         rows_pt, K = self.rows_per_point, self.transcription.points
         rows, cols = [], []
@@ -607,8 +626,7 @@ class CollocationNLP:
             j, i = np.divmod(np.arange(size * K), size)
             rows.append(self.first_point_row + j * rows_pt + first_row + i)
             cols.append(start + j * size + i)
-        rows, cols = np.concatenate(rows), np.concatenate(cols)
-        return dv.triplet(rows, cols, -np.ones(len(rows)), (self.g.shape[0], layout.size))
+        return dv.Entries.constant(np.concatenate(rows), np.concatenate(cols))
 
     # -- bounds and parameters of one problem --------------------------------------------------
 
