@@ -34,6 +34,7 @@ import subprocess
 import sys
 import threading
 import time
+from collections import OrderedDict
 from collections.abc import Iterator
 from contextlib import ExitStack, contextmanager, suppress
 from pathlib import Path
@@ -59,18 +60,27 @@ def compiler_available() -> bool:
 
 
 FLAGS = ("-O1", "-fno-tree-dominator-opts")
+_queue_lock = threading.Lock()
 
 
-_serialized: dict[int, tuple[ca.Function, str]] = {}  # by id, the function held (ids unique)
+_serialized: OrderedDict[int, tuple[ca.Function, str]] = OrderedDict()  # by id, the function
+SERIALIZED_KEPT = 16  # held, so that its id is not reused; the most recent ones only
 
 
 def serialized(function: ca.Function) -> str:
-    """``function.serialize()``, once per function object (Kinova's four per-point functions:
-    60 ms each time)."""
+    """``function.serialize()``, once per function object while it is among the last few asked
+    for (Kinova's four per-point functions: 60 ms each time; a build asks twice or more)."""
     key = id(function)
-    if key not in _serialized:
-        _serialized[key] = (function, function.serialize())
-    return _serialized[key][1]
+    with _queue_lock:
+        if key in _serialized:
+            _serialized.move_to_end(key)
+            return _serialized[key][1]
+    text = function.serialize()
+    with _queue_lock:
+        _serialized[key] = (function, text)
+        while len(_serialized) > SERIALIZED_KEPT:
+            _serialized.popitem(last=False)
+    return text
 
 
 def library_path(function: ca.Function, flags: tuple[str, ...] = FLAGS) -> Path:
@@ -182,9 +192,8 @@ def compile_in_background(functions: list[ca.Function], flags: tuple[str, ...] =
     return libraries
 
 
-_queue_lock = threading.Lock()
 _queued: dict[Path, tuple[ca.Function, tuple[str, ...]]] = {}  # by library, in order
-_holds = [0]  # open foreground() blocks
+_holds = threading.local()  # each thread's open foreground() blocks
 _at_exit = [False]
 
 
@@ -204,23 +213,20 @@ def compile_later(functions: list[ca.Function], flags: tuple[str, ...] = FLAGS) 
 
 @contextmanager
 def foreground() -> Iterator[None]:
-    """Hold queued background compiles while the block runs (nested blocks: until the outermost
-    one ends), then start them."""
-    with _queue_lock:
-        _holds[0] += 1
+    """Hold queued background compiles while the block runs (nested blocks: until this
+    thread's outermost one ends), then start them."""
+    _holds.depth = getattr(_holds, "depth", 0) + 1
     try:
         yield
     finally:
-        with _queue_lock:
-            _holds[0] -= 1
-            done = _holds[0] == 0
-        if done:
+        _holds.depth -= 1
+        if _holds.depth == 0:
             start_queued()
 
 
 def start_queued() -> None:
     """Start the queued compiles now (one detached process per flag set), where a background
-    compile is still allowed."""
+    compile is still allowed (else they are dropped: the next run's build asks again)."""
     with _queue_lock:
         queued = list(_queued.values())
         _queued.clear()
@@ -229,6 +235,11 @@ def start_queued() -> None:
     for flags in dict.fromkeys(f for _, f in queued):
         with suppress(OSError):  # e.g. at exit, the cache gone: the next run compiles
             compile_in_background([function for function, f in queued if f == flags], flags)
+
+
+def coming(library: Path) -> bool:
+    """Whether ``library`` exists or a compile of it is under way."""
+    return library.exists() or is_pending(library)
 
 
 def _compile_pending(flags: tuple[str, ...], markers: list[Path]) -> None:

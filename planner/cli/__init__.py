@@ -28,11 +28,17 @@ def main(argv: Sequence[str] | None = None) -> int:
     with warnings.catch_warnings():
         warnings.showwarning = _show_warning
         try:  # in a worker thread: SIGINT and SIGTERM end it at once, exit 130 or 143
-            with codegen.foreground():  # a background compile starts as the command ends
-                return interrupts.run(lambda: args.run(args), f"running {args.command}")
+            return interrupts.run(lambda: _held(args), f"running {args.command}")
         except PlannerError as error:
             print(f"planner: error: {error}", file=sys.stderr)
             return error.exit_code
+
+
+def _held(args) -> int:
+    """The command, any background compile it queues started as it ends (not beside its
+    solves, plots and files)."""
+    with codegen.foreground():
+        return args.run(args)
 
 
 _python_show_warning = warnings.showwarning

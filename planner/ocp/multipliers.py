@@ -1,18 +1,23 @@
-"""An earlier solve's multipliers carried onto another grid of the same problem: the warm start
-of a refinement (``planner.ocp.pipeline``), with its primal motion (``warm_start.from_plan``).
+"""An earlier solve's multipliers carried onto another grid of the same problem: the warm start of
+a refinement (``planner.ocp.pipeline``), with its primal motion (``warm_start.from_plan``).
 
 The rows of g and the entries of w come in blocks laid along the grid (``CollocationNLP.
 multiplier_blocks``): one column per knot, per knot after the first, per interval, per
 collocation point, or not on the grid. A new column takes the multipliers of the old column
-nearest in time of the same kind (a knot's from a knot, a midpoint's from a midpoint). The
-multipliers of point rows are scaled by the ratio of the points' quadrature weights: at an
-optimum they are the running cost's sensitivity at the point, h_j times a continuous one
-(measured on the library's refinements: the scaling matters little, 0-7 iterations either way).
+nearest in time of the same kind (a knot's from a knot, a midpoint's from a midpoint), times
+the ratio of the objective's scales (IPOPT's multipliers are those of ``objective_scale() f``,
+N / 50 above 50 intervals), and times the ratio of the columns' weights (the point rows'
+quadrature weights, the intervals' and knots' shares of T): a condition along the motion has a
+multiplier density times h, where the defects' multipliers are a costate (no weight) and the
+knot variables' bounds at the ends are boundary values (P1 onto twice the intervals: 0.5% off
+the finer optimum's own for the defects, 2.9% for the momentum rows, 100% without their
+weights).
 
-With them IPOPT starts at a small barrier (``REFINE_OPTIONS``): on the library's ten refining
-cases the first refinement took 97 iterations in all against 162 from the motion alone (Kinova
-22 -> 6, Panda 20 -> 7, long_reach_6r 32 -> 12, ur10_mast 22 -> 13; flexible_arm_2link's
-50 -> 142 intervals 12 -> 21), the same J to 1e-9 relative.
+With them IPOPT starts at a small barrier (``REFINE_OPTIONS``). Measured on the first
+refinement of the library's twelve refining cases, against the motion alone: 103 iterations in
+all against 180 (Kinova 22 -> 6, Panda 20 -> 7, long_reach_6r 32 -> 12, ur10_mast 22 -> 13;
+flexible_arm_2link's 50 -> 142 intervals 12 -> 20), the same J to 5e-9 relative except
+flexible_2r_reactionless, whose J of 5e-9 (under IPOPT's tol) moves by 5e-4 relative.
 """
 
 from __future__ import annotations
@@ -40,16 +45,19 @@ class Multipliers:
     x: np.ndarray
     blocks: tuple[tuple[Block, ...], tuple[Block, ...]]  # (rows of g, entries of w)
     transcription: Transcription
+    scale: float  # the objective's scale in the NLP IPOPT solved (``objective_scale``)
 
     def on(self, blocks: tuple[tuple[Block, ...], tuple[Block, ...]],
-           transcription: Transcription) -> tuple[np.ndarray, np.ndarray] | None:
-        """(lam_g, lam_x) on another grid with these blocks; None where the blocks differ in
-        anything but their number of columns (another structure)."""
+           transcription: Transcription, scale: float) -> tuple[np.ndarray, np.ndarray] | None:
+        """(lam_g, lam_x) on another grid with these blocks, for an objective scaled by
+        ``scale``; None where the blocks differ in anything but their number of columns, or
+        the scheme differs (another structure)."""
         mine, theirs = self.blocks, blocks
-        if mine != theirs:
+        if mine != theirs or type(transcription) is not type(self.transcription):
             return None
-        return (carried(self.g, mine[0], self.transcription, theirs[0], transcription),
-                carried(self.x, mine[1], self.transcription, theirs[1], transcription))
+        ratio = scale / self.scale  # IPOPT's multipliers are those of scale * f
+        return (ratio * carried(self.g, mine[0], self.transcription, theirs[0], transcription),
+                ratio * carried(self.x, mine[1], self.transcription, theirs[1], transcription))
 
 
 def columns(kind: str, transcription: Transcription) -> int:
@@ -82,23 +90,38 @@ def _point_sources(old: Transcription, new: Transcription) -> np.ndarray:
     return np.concatenate(sources)
 
 
+def _weights(kind: str, transcription: Transcription) -> np.ndarray:
+    """Each column's share of the duration: a condition that holds along the motion has
+    multipliers of that size (a density times it)."""
+    if kind == "point":
+        return transcription.quadrature()
+    h = transcription.fractions
+    if kind == "interval":
+        return h
+    knots = 0.5 * (np.concatenate([h, [0.0]]) + np.concatenate([[0.0], h]))  # trapezoid
+    return knots[1:] if kind == "knot1" else knots
+
+
 def carried(values: np.ndarray, old_blocks, old: Transcription, new_blocks,
             new: Transcription) -> np.ndarray:
-    """The multipliers ``values`` (laid as ``old_blocks`` on ``old``) on ``new``."""
+    """The multipliers ``values`` (laid as ``old_blocks`` on ``old``) on ``new``: each column
+    from the nearest old one, scaled by the ratio of their weights, except the defects' (a
+    costate: no density) and the knot variables' bounds at the two ends (boundary values)."""
     out, start = [], 0
-    for (_, rows, kind), _new_block in zip(old_blocks, new_blocks, strict=True):
+    for (name, rows, kind), _new_block in zip(old_blocks, new_blocks, strict=True):
         count = rows * columns(kind, old)
         block = np.asarray(values[start:start + count]).reshape(-1, rows).T  # rows x columns
         start += count
         if kind == "one":
             out.append(block.T.ravel())
             continue
-        if kind == "point":
-            source = _point_sources(old, new)
-            scale = new.quadrature() / old.quadrature()[source]
-            out.append((block[:, source] * scale).T.ravel())
-        else:
-            out.append(block[:, _nearest(_times(kind, old), _times(kind, new))].T.ravel())
+        source = _point_sources(old, new) if kind == "point" else \
+            _nearest(_times(kind, old), _times(kind, new))
+        scale = np.ones(len(source)) if name == "defects" else \
+            _weights(kind, new) / _weights(kind, old)[source]
+        if kind == "knot":
+            scale[[0, -1]] = 1.0
+        out.append((block[:, source] * scale).T.ravel())
     if start != len(values):
         raise AssertionError(f"the blocks hold {start} multipliers, not {len(values)}")
     return np.concatenate(out) if out else np.zeros(0)

@@ -191,7 +191,7 @@ class CollocationNLP:
         self._build(midpoints, conserve_momentum)
         self._options = self._ipopt_options({**settings.ipopt, **(ipopt or {})}, quiet)
         self._user_options = {f"ipopt.{k}" for k in {**settings.ipopt, **(ipopt or {})}}
-        self._solvers: dict[tuple[bool, bool], ca.Function] = {}
+        self._solvers: dict[tuple[bool, bool, bool], ca.Function] = {}
         self.solver = self._solver(quiet, cold=False)
         self.build_time = time.perf_counter() - start
 
@@ -501,8 +501,9 @@ class CollocationNLP:
         while self._pending and time.monotonic() < end:
             if self.upgrade():
                 break
-            if any(codegen.failed_path(library).exists() for library in self._pending):
-                break
+            if any(codegen.failed_path(library).exists() for library in self._pending) or \
+                    not all(map(codegen.coming, self._pending)):
+                break  # failed, or never started (not allowed any more, no cache)
             time.sleep(0.2)
         return self.compiled
 
@@ -737,7 +738,7 @@ class CollocationNLP:
         blocks = self.multiplier_blocks()
         found = None if blocks is None or "lam_g" not in result else Multipliers(
             g=np.array(result["lam_g"]).ravel(), x=np.array(result["lam_x"]).ravel(),
-            blocks=blocks, transcription=self.transcription)
+            blocks=blocks, transcription=self.transcription, scale=scale)
         return {"w": w, "f": float(result["f"]) / scale, "multipliers": found,
                 "terms": self.objective_terms(w, problem),
                 "stats": {**stats, "objective_scale": scale, "backend": self.backend_name},
@@ -767,9 +768,10 @@ class CollocationNLP:
     def carried(self, multipliers: Multipliers | None) -> tuple[np.ndarray, np.ndarray] | None:
         """An earlier solve's multipliers on this grid (None where they do not carry)."""
         blocks = self.multiplier_blocks()
-        if multipliers is None or blocks is None:
-            return None
-        return multipliers.on(blocks, self.transcription)
+        if multipliers is None or blocks is None or \
+                self._options.get("ipopt.warm_start_init_point") != "yes":
+            return None  # (IPOPT would not start from them)
+        return multipliers.on(blocks, self.transcription, self.objective_scale())
 
     def guess_from(self, traj: Trajectory, tau: np.ndarray, wrench: np.ndarray | None, T: float,
                    p_eq: np.ndarray | None) -> np.ndarray:

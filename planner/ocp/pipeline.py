@@ -13,7 +13,7 @@ caller (the CLI, ``compare``, the benchmarks) goes through ``solve_once``.
 
 from __future__ import annotations
 
-from dataclasses import replace
+from dataclasses import fields, replace
 from pathlib import Path
 from typing import Any
 
@@ -43,12 +43,32 @@ def solve_once(nlp: CollocationNLP, problem: PlanningProblem, warm_start, *, qui
     (``multipliers``: IPOPT starts from a warm-start plan's multipliers too)."""
     with activity("computing the warm start"):
         guess = initial_guess(nlp, problem, warm_start, cache)
-    duals = getattr(warm_start, "multipliers", None) if multipliers else None
+    duals = warm_start.multipliers if multipliers and isinstance(warm_start, Plan) \
+        and same_task(warm_start.problem, problem) else None
     raw = nlp.solve(guess.pop("w"), problem, quiet=quiet, multipliers=duals)
     plan = make_plan(nlp, raw, guess, problem)
     plan.case = case
     with activity("replaying the plan"):
         return verify(plan, extra=extra, cache=cache)
+
+
+GRID_KEYS = ("transcription.intervals", "transcription.mesh")
+
+
+def same_task(planned: PlanningProblem, problem: PlanningProblem) -> bool:
+    """Whether ``problem`` is ``planned`` on another grid at most (the same structure, start,
+    goal, duration and weights): where a plan's multipliers carry over (a refinement)."""
+    before, after = planned.structure(), problem.structure()
+    if any(before[key] != after[key] for key in after if key not in GRID_KEYS):
+        return False
+    pairs = [(getattr(planned, name), getattr(problem, name))
+             for name in ("q_start", "p_start", "pd_start", "q_goal", "p_goal", "duration")]
+    pairs += [(getattr(planned.weights, f.name), getattr(problem.weights, f.name))
+              for f in fields(problem.weights)]
+    goals = planned.task_goal, problem.task_goal
+    if None not in goals:
+        pairs += [(goals[0].position, goals[1].position), (goals[0].rotation, goals[1].rotation)]
+    return all(np.array_equal(a, b) for a, b in pairs)
 
 
 class Problem:

@@ -85,10 +85,11 @@ class StageNLP(CollocationNLP):
             self._stages = self.stage_order()
         return self._stages
 
-    def _solver(self, quiet: bool, cold: bool):
-        """IPOPT on the stage form (``backend: ipopt``: the reference), or fatrop."""
+    def _solver(self, quiet: bool, cold: bool, refine: bool = False):
+        """IPOPT on the stage form (``backend: ipopt``: the reference), or fatrop (no
+        multipliers are carried to either: ``multiplier_blocks`` is None)."""
         if self.backend == "ipopt":
-            return super()._solver(quiet, cold)
+            return super()._solver(quiet, cold, refine)
         key = (quiet, False)
         if key not in self._solvers:
             from planner.ocp.backends import FatropSolver

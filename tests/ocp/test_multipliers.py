@@ -43,7 +43,8 @@ def test_the_blocks_lay_out_every_row_and_variable(path, method):
     assert sum(r * mm.columns(k, T) for _, r, k in w_blocks) == nlp.layout.size
     rng = np.random.default_rng(0)
     g, x = rng.standard_normal(nlp.g.shape[0]), rng.standard_normal(nlp.layout.size)
-    same = mm.Multipliers(g=g, x=x, blocks=(g_blocks, w_blocks), transcription=T)
+    same = mm.Multipliers(g=g, x=x, blocks=(g_blocks, w_blocks), transcription=T,
+                          scale=nlp.objective_scale())
     lam_g, lam_x = nlp.carried(same)  # onto its own grid: unchanged
     assert np.array_equal(lam_g, g) and np.array_equal(lam_x, x)
 
@@ -58,14 +59,15 @@ def test_forms_that_do_not_carry_them():
     nlp = _nlp(P1)
     foreign = mm.Multipliers(g=np.zeros(other.g.shape[0]), x=np.zeros(other.layout.size),
                              blocks=other.multiplier_blocks(),
-                             transcription=other.transcription)
+                             transcription=other.transcription, scale=1.0)
     assert nlp.carried(foreign) is None  # another structure: the motion alone
 
 
 @pytest.fixture(scope="module")
 def refinement():
-    """P1 solved on 50 intervals (unverified: its replay asks for more), the refined build,
-    and the refined solve from the motion alone and from the motion and the multipliers."""
+    """P1 solved on 50 intervals (unverified: its replay asks for more), the gate's refined
+    build, and the refined solve from the motion alone and from the motion and the
+    multipliers."""
     problem = pipeline.build(P1)
     plan = problem.solve()
     assert plan.status == "unverified"
@@ -75,29 +77,36 @@ def refinement():
     return plan, refined, motion, both
 
 
-def test_carried_multipliers_approximate_the_refined_solves_own(refinement):
-    """Each block of the carried lam_g against the refined optimum's, relative (2-norm):
-    measured 3.8% (defects) and 9.3% (point rows) on P1's 50 -> 52; without the quadrature
-    scaling the point rows would be 32% off."""
-    plan, refined, _, both = refinement
-    T = refined.nlp.transcription
-    g_blocks = refined.nlp.multiplier_blocks()[0]
-    lam_g, _ = refined.nlp.carried(plan.multipliers)
-    own = both.multipliers.g
+def _block_errors(nlp, carried, own) -> dict[str, float]:
+    """Relative 2-norm error of each block of lam_g."""
     errors, start = {}, 0
-    for name, rows, kind in g_blocks:
-        count = rows * mm.columns(kind, T)
-        a, b = lam_g[start:start + count], own[start:start + count]
+    for name, rows, kind in nlp.multiplier_blocks()[0]:
+        count = rows * mm.columns(kind, nlp.transcription)
+        a, b = carried[start:start + count], own[start:start + count]
         errors[name] = np.linalg.norm(a - b) / np.linalg.norm(b)
-        if name == "points":
-            source = mm._point_sources(plan.transcription, T)
-            unscaled = (a.reshape(-1, rows) / (T.quadrature() / plan.transcription.quadrature()
-                                               [source])[:, None]).ravel()
-            errors["points unscaled"] = np.linalg.norm(unscaled - b) / np.linalg.norm(b)
         start += count
-    assert errors["defects"] < 0.05
-    assert errors["points"] < 0.12
-    assert errors["points unscaled"] > 2 * errors["points"]
+    return errors
+
+
+def test_carried_multipliers_approximate_the_finer_grids_own():
+    """P1 from 50 onto 100 uniform intervals (the objective's scale doubles, each point's
+    weight halves): each block of the carried lam_g against the 100-interval optimum's own,
+    measured 0.5% (defects), 2.9% (momentum rows), 11.9% (point rows); without the ratio of
+    the scales the defects' would be 50% off, without the weights the momentum rows' 100%."""
+    problem = pipeline.build(P1)
+    plan = problem.solve()
+    finer = problem.remeshed(np.linspace(0.0, 1.0, 101), plan)
+    own = finer.solve(warm_start=plan, multipliers=True)
+    motion = finer.solve(warm_start=plan)
+    lam_g, _ = finer.nlp.carried(plan.multipliers)
+    errors = _block_errors(finer.nlp, lam_g, own.multipliers.g)
+    assert errors["defects"] < 0.01
+    assert errors["momentum"] < 0.05
+    assert errors["points"] < 0.15
+    unscaled = _block_errors(finer.nlp, lam_g / 2.0, own.multipliers.g)
+    assert unscaled["defects"] > 0.4
+    assert own.iterations < motion.iterations  # measured 8 against 16
+    assert own.objective["total"] == pytest.approx(motion.objective["total"], rel=1e-9)
 
 
 def test_a_refinement_started_from_them_finds_the_same_optimum_sooner(refinement):
@@ -121,3 +130,26 @@ def test_the_pipelines_refinements_start_from_them(monkeypatch):
     plan = pipeline.solve(P1, quiet=True)
     assert len(plan.attempts) >= 2 and plan.verified
     assert seen == [False] + [True] * (len(plan.attempts) - 1)
+
+
+def test_only_a_plan_of_the_same_task_lends_them(refinement, monkeypatch):
+    """A plan of another goal (a sweep's neighbour) or another duration lends its motion
+    only: its multipliers belong to another problem."""
+    plan, refined, _, _ = refinement
+    assert pipeline.same_task(plan.problem, refined.problem)
+    moved = dict(goal=[g + 0.1 for g in plan.problem.q_goal])
+    other = refined.changed(**moved)
+    assert not pipeline.same_task(plan.problem, pipeline.build(other).problem)
+    longer = refined.changed(duration=1.1 * plan.problem.duration)
+    assert not pipeline.same_task(plan.problem, pipeline.build(longer).problem)
+    seen = []
+    original = CollocationNLP.solve
+
+    def recorded(self, guess, problem=None, *, quiet=None, multipliers=None):
+        seen.append(multipliers)
+        return original(self, guess, problem, quiet=quiet, multipliers=multipliers)
+
+    monkeypatch.setattr(CollocationNLP, "solve", recorded)
+    refined.solve(warm_start=plan, multipliers=True, **moved)
+    refined.solve(warm_start=plan, multipliers=True)
+    assert seen[0] is None and seen[1] is plan.multipliers
