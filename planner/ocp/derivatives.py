@@ -92,9 +92,9 @@ def maybe_compiled(functions: list[ca.Function], setting: bool | str, *, name: s
                           file=sys.stderr, flush=True)
                 return functions, False, None
             if not quiet and large:  # a small set runs fast enough interpreted: no news
-                print(f"planner: compiling the per-point derivatives of {name} in the "
-                      f"background (cached in {codegen.cache_dir()}); interpreted meanwhile",
-                      file=sys.stderr, flush=True)
+                print(f"planner: the per-point derivatives of {name} run interpreted; they "
+                      "compile in the background once this solve ends (cached in "
+                      f"{codegen.cache_dir()})", file=sys.stderr, flush=True)
             return functions, False, codegen.compile_later(functions)
     if not cached and not quiet:
         print(f"planner: compiling the per-point derivatives of {name} with "

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 from support import PROBLEMS
@@ -12,7 +14,7 @@ from planner.case import load_case
 from planner.errors import InputError
 from planner.ocp.nlp import CollocationNLP
 from planner.ocp.stage import StageNLP
-from planner.ocp.transcription import SCHEMES
+from planner.ocp.transcription import SCHEMES, make_transcription
 from planner.ocp.warm_start import initial_guess
 
 
@@ -62,6 +64,33 @@ def test_the_stage_form_is_the_same_problem(path, uneven, rng):
     assert b["f"] == pytest.approx(a["f"], rel=1e-8, abs=1e-14)
     np.testing.assert_allclose(stage.unpack(b["w"])[0].pos, reference.unpack(a["w"])[0].pos,
                                atol=1e-6)
+
+
+@pytest.mark.parametrize("path", ["benchmarks/p1_planar_3r.yaml",  # Hermite-Simpson: T^2
+                                  "flexible_base/flexible_2r_reactionless.yaml"])  # the wrench
+def test_the_stage_forms_assembled_derivatives_are_casadis(path, rng):
+    """The stage form's Jacobian and Hessian, assembled from the per-point functions through a
+    point map of degree 2 in T (Hessian scatter up to T^4), equal CasADi's on the whole graph
+    to 1e-12, on an uneven mesh, at the duration built for and at 1.6 times it."""
+    problem = planner.build(PROBLEMS / path).problem
+    mesh = np.concatenate([[0.0], np.cumsum(rng.uniform(0.5, 1.5, 8))])
+    transcription = make_transcription(problem.settings.method, 8, mesh / mesh[-1])
+    nlps = {d: StageNLP(problem, transcription, quiet=True, derivatives=d, compile=False)
+            for d in ("structured", "casadi")}
+    longer = dataclasses.replace(problem, duration=1.6 * problem.duration,
+                                 duration_bounds=(1.6 * problem.duration,) * 2)
+    w = initial_guess(nlps["casadi"], problem, problem.settings.warm_start, {})["w"]
+    w = w + 0.01 * rng.normal(size=w.shape)
+    lam = rng.normal(size=nlps["casadi"].g.shape[0])
+    for solve_for in (problem, longer):
+        out = {}
+        for d, nlp in nlps.items():
+            par = nlp.parameter_values(solve_for)
+            out[d] = (nlp.solver.get_function("nlp_jac_g")(w, par)[1].full(),
+                      np.triu(nlp.solver.get_function("nlp_hess_l")(w, par, 0.7, lam).full()))
+        for structured, reference in zip(out["structured"], out["casadi"], strict=True):
+            np.testing.assert_allclose(structured, reference,
+                                       atol=1e-12 * max(1.0, np.abs(reference).max()))
 
 
 def test_every_row_and_hessian_entry_lies_in_one_stage():
