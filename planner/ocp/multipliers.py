@@ -56,8 +56,8 @@ class Multipliers:
         if mine != theirs or type(transcription) is not type(self.transcription):
             return None
         ratio = scale / self.scale  # IPOPT's multipliers are those of scale * f
-        return (ratio * carried(self.g, mine[0], self.transcription, theirs[0], transcription),
-                ratio * carried(self.x, mine[1], self.transcription, theirs[1], transcription))
+        return (ratio * carried(self.g, mine[0], self.transcription, transcription),
+                ratio * carried(self.x, mine[1], self.transcription, transcription))
 
 
 def columns(kind: str, transcription: Transcription) -> int:
@@ -102,13 +102,12 @@ def _weights(kind: str, transcription: Transcription) -> np.ndarray:
     return knots[1:] if kind == "knot1" else knots
 
 
-def carried(values: np.ndarray, old_blocks, old: Transcription, new_blocks,
-            new: Transcription) -> np.ndarray:
-    """The multipliers ``values`` (laid as ``old_blocks`` on ``old``) on ``new``: each column
+def carried(values: np.ndarray, blocks, old: Transcription, new: Transcription) -> np.ndarray:
+    """The multipliers ``values`` (laid as ``blocks`` on ``old``) on ``new``: each column
     from the nearest old one, scaled by the ratio of their weights, except the defects' (a
     costate: no density) and the knot variables' bounds at the two ends (boundary values)."""
     out, start = [], 0
-    for (name, rows, kind), _new_block in zip(old_blocks, new_blocks, strict=True):
+    for name, rows, kind in blocks:
         count = rows * columns(kind, old)
         block = np.asarray(values[start:start + count]).reshape(-1, rows).T  # rows x columns
         start += count

@@ -723,7 +723,7 @@ class CollocationNLP:
         scale = self.objective_scale()
         duals = self.carried(multipliers) if guess is not None else None
         solver = self._solver(self.quiet if quiet is None else quiet, cold=guess is None,
-                              **({"refine": True} if duals else {}))
+                              refine=duals is not None)
         par = self.parameters.values(problem, scale)
         solver_name = "IPOPT" if self.backend_name == "ipopt" else self.backend_name
         start_duals = {"lam_g0": duals[0], "lam_x0": duals[1]} if duals else {}
@@ -747,7 +747,12 @@ class CollocationNLP:
     def multiplier_blocks(self) -> tuple[tuple, tuple] | None:
         """How the rows of g and the entries of w lie along the grid: (name, rows per column,
         kind) per block (``planner.ocp.multipliers``); None for a form whose multipliers are not
-        carried (separated midpoints, the stage form, another backend)."""
+        carried (separated midpoints, the stage form, another backend). Laid out once per NLP."""
+        if not hasattr(self, "_multiplier_blocks"):
+            self._multiplier_blocks = self._lay_out_multipliers()
+        return self._multiplier_blocks
+
+    def _lay_out_multipliers(self) -> tuple[tuple, tuple] | None:
         N = self.transcription.intervals
         if self.backend_name != "ipopt" or self.layout.next_rows or \
                 self.layout.mid_rows > self.system.m or self.n_defects % N:
