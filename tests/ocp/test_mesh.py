@@ -1,0 +1,73 @@
+"""Mesh refinement: the split rule where one interval makes the error, the shared budget where
+the motion carries it on, each judged by the replay gate on the mesh it proposes."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from support import PROBLEMS
+
+from planner.case import load_case
+from planner.ocp import mesh as meshing
+from planner.ocp.pipeline import Problem
+
+
+def test_shared_pieces_meet_the_budget_with_the_fewest_pieces():
+    rng = np.random.default_rng(3)
+    errors = rng.lognormal(-1.0, 1.0, 120)
+    errors[7] = 0.0  # an interval that makes no error is never split
+    deviation, order = 3.5, 3
+    pieces = meshing.shared_pieces(errors, deviation, order)
+    share = errors * deviation / errors.sum()
+    assert np.sum(share * pieces ** -3.0) <= meshing.BUDGET
+    assert pieces[7] == 1 and pieces.min() >= 1 and pieces.max() <= meshing.MAX_PIECES
+    order_of = np.argsort(errors)
+    assert np.all(np.diff(pieces[order_of]) >= 0)  # more error, never fewer pieces
+    # fewer than halving everything, which meets the budget too (3.5 / 8 <= 0.5)
+    assert pieces.sum() < 2 * len(errors)
+    # the budget is tight: one piece fewer on every split interval misses it
+    fewer = np.where(pieces > 1, pieces - 1, 1)
+    assert np.sum(share * fewer ** -3.0) > meshing.BUDGET
+
+
+def test_shared_pieces_leave_it_to_the_split_rule_beyond_one_refinement():
+    errors = np.ones(50)
+    assert meshing.shared_pieces(errors, 40.0, 3) is None  # 40 / 4^3 > 0.5
+    assert meshing.shared_pieces(errors, 30.0, 3) is not None
+    assert meshing.shared_pieces(np.zeros(50), 3.0, 3) is None
+
+
+def test_split_mesh_divides_each_interval_evenly():
+    mesh = np.array([0.0, 0.2, 1.0])
+    np.testing.assert_allclose(meshing.split_mesh(mesh, np.array([2, 1])), [0, 0.1, 0.2, 1.0])
+    np.testing.assert_allclose(meshing.split_mesh(mesh, np.array([1, 4])),
+                               [0, 0.2, 0.4, 0.6, 0.8, 1.0])
+
+
+@pytest.fixture(scope="module")
+def carried_plan():
+    """The flexible arm on the split rule's first refinement (50 -> 142 intervals): its
+    lightly damped links carry the intervals' errors on (deviation 22.7x the tolerance, the worst
+    interval's 13.7x)."""
+    case = load_case(PROBLEMS / "flexible_arm/flexible_arm_2link.yaml")
+    case.transcription.intervals = 50
+    problem = Problem(case, quiet=True)
+    plan = problem.solve()
+    problem = problem.remeshed(meshing.refined_mesh(plan), plan)
+    return problem, problem.solve(warm_start=plan, multipliers=True)
+
+
+def test_carried_errors_verify_on_the_shared_budgets_mesh(carried_plan):
+    problem, plan = carried_plan
+    assert plan.status == "unverified"
+    passive, other = meshing.interval_errors(plan)
+    deviation = meshing.passive_deviation(plan)
+    assert deviation > meshing.CARRIED * passive.max()
+    shared = meshing.refined_mesh(plan)
+    split = meshing.split_mesh(plan.transcription.mesh,
+                               meshing.split_pieces(np.maximum(passive, other), 3))
+    plans = {name: problem.remeshed(mesh, plan).solve(warm_start=plan, multipliers=True)
+             for name, mesh in (("shared", shared), ("split", split))}
+    assert plans["shared"].verified  # one refinement
+    assert plans["split"].status == "unverified"  # the split rule needs one more (doubling)
+    assert meshing.passive_deviation(plans["shared"]) <= 2 * meshing.BUDGET
