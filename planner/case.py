@@ -455,12 +455,14 @@ class Limits(Strict):
     position: Literal["urdf", "none"] = "urdf"
 
 
-DEFAULT_INTERVALS = 50  # where ``intervals: auto`` starts (a case that verifies there stays)
+DEFAULT_INTERVALS = 50  # ``intervals: auto`` starts from these, the end ones halved (52)
 
 
 class TranscriptionSpec(Strict):
     """``intervals``: a number (that grid, refined only with ``--refine``), or ``auto``: start at
-    ``DEFAULT_INTERVALS`` uniform intervals and refine the mesh where the replay's checks fail."""
+    ``DEFAULT_INTERVALS`` uniform intervals with the first and last halved (52 in all,
+    ``planner.ocp.transcription.graded_mesh``) and refine the mesh where the replay's checks
+    fail."""
 
     method: Literal["hermite-simpson", "trapezoidal"] = "hermite-simpson"
     intervals: int | Literal["auto"] = "auto"

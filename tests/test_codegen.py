@@ -81,7 +81,7 @@ def test_the_background_compile_starts_after_the_last_grid_is_solved(cache, monk
 
     monkeypatch.setattr(pipeline, "solve_once", recorded_solve)
     monkeypatch.setattr(codegen, "compile_in_background", recorded_compile)
-    plan = pipeline.solve(ROOT / "problems/flexible_base/flexible_2r_reactionless.yaml",
+    plan = pipeline.solve(ROOT / "problems/free_joint/free_joint_3r.yaml",
                           quiet=True)
     assert len(plan.attempts) == 2
     assert events == ["solve", "solved", "solve", "solved", "compile"]

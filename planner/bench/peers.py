@@ -49,7 +49,7 @@ from pathlib import Path
 import numpy as np
 
 from planner.bench.common import Uncached, fresh_process, machine
-from planner.case import load_case
+from planner.case import DEFAULT_INTERVALS, load_case
 from planner.compare import limit_violations
 from planner.interrupts import temporary_directory, write_text
 from planner.jsonio import dumps
@@ -104,7 +104,8 @@ def spec_from_case(path: Path) -> dict:
             "active": system.active, "passive": system.passive,
             "q_start": problem.q_start.tolist(), "q_goal": problem.q_goal.tolist(),
             "p_start": problem.p_start.tolist(), "duration": problem.duration,
-            "intervals": problem.settings.intervals,  # the first grid (auto: 50)
+            # uniform: auto's 50 (planner's first row here is on the same grid)
+            "intervals": DEFAULT_INTERVALS if problem.settings.auto else problem.settings.intervals,
             "torque_limit": problem.torque_limit.tolist(),
             "gravity": list(system.model.gravity.linear), "objective": objective}
 
@@ -349,11 +350,12 @@ def _planner_rows(label: str, path: Path, repeats: int) -> tuple[dict, object]:
     the first does not verify), the fatrop backend on the verified one, and for P3 the
     Hermite-Simpson variant of the speed target with both backends."""
     print(f"{label}: planner ...", flush=True)
-    entry = {"planner": planner_entry(path, repeats)}
+    uniform = np.linspace(0.0, 1.0, DEFAULT_INTERVALS + 1)  # the peers' grid: T / 50 steps
+    entry = {"planner": planner_entry(path, repeats, uniform)}
     plan = entry["planner"].pop("plan")
     problem = plan.problem
     entry["planner"]["replay"] = _planner_replay(plan)
-    mesh = None  # where planner's plans verify
+    mesh = uniform  # where planner's plans verify
     if plan.status == "unverified":  # also on the mesh the gate refines it to
         refined = solve(load_case(path), refine=True, quiet=True)
         if refined.verified:

@@ -29,6 +29,7 @@ from planner.errors import InputError
 from planner.model.numeric import equilibrium_residual, is_minimum, static_equilibrium
 from planner.model.physical import check_mass_matrix
 from planner.model.system import PITCH_BOUND, PartitionedSystem
+from planner.ocp.transcription import graded_mesh
 
 ROTATION_COMPONENTS = ("roll", "pitch", "yaw")
 TERMS = ("base_reaction", "base_motion", "base_attitude", "residual_vibration", "effort",
@@ -98,9 +99,10 @@ class Settings:
     @classmethod
     def of_case(cls, case: Case) -> Settings:
         requested = case.transcription.intervals
+        mesh = tuple(graded_mesh(DEFAULT_INTERVALS).tolist()) if requested == "auto" else None
         return cls(method=case.transcription.method,
-                   intervals=DEFAULT_INTERVALS if requested == "auto" else requested,
-                   requested=requested, mesh=None, warm_start=case.warm_start.model_copy(),
+                   intervals=len(mesh) - 1 if mesh else requested,
+                   requested=requested, mesh=mesh, warm_start=case.warm_start.model_copy(),
                    ipopt=dict(case.solver.ipopt),
                    replay_tolerance=case.solver.replay_tolerance, compile=case.solver.compile,
                    derivatives=case.solver.derivatives, backend=case.solver.backend,

@@ -158,7 +158,7 @@ def test_the_knot_spline_of_a_planner_plan_is_its_own_active_motion():
 
     plan = planner.solve(planner.load_case(PROBLEMS / "benchmarks" / "p2_flexible_2r.yaml"),
                          quiet=True)
-    t = np.linspace(0.0, plan.duration, plan.transcription.intervals + 1)
+    t = plan.trajectory.t  # the knots (the default mesh: the end intervals halved)
     fine = np.linspace(0.0, plan.duration, 333)
     q, qd, qdd = knot_spline(t, plan.knots("q"), plan.knots("qd"))(fine)
     assert np.allclose(q, plan.sample("q", fine), atol=1e-12)

@@ -27,7 +27,7 @@ def test_ablation_solves_each_variant_that_applies():
                                             "pinocchio", "planner")},
                "cases": {}, "ablation": {"planar_3r_reactionless": entry}, "sweep": []}
     text = markdown(results, quick=True)
-    assert "| planar_3r_reactionless | 50 | velocity defects |" in text
+    assert "| planar_3r_reactionless | 52 | velocity defects |" in text
 
 
 def test_the_per_iteration_profile_splits_each_backends_time():

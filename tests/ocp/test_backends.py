@@ -21,7 +21,7 @@ FATROP_FAILS = {
                                                    "iteration on and stops at an acceptable "
                                                    "point after ~94, J 6.4e-9 (18% above)",
     "real/panda_spacecraft.yaml": "fatrop ends in another local optimum, 11% below IPOPT's "
-                                  "(J 0.1499 against 0.1680), which verifies at 50 intervals",
+                                  "(J 0.1499 against 0.1680), which verifies on its first grid",
 }
 NOT_STAGED = {  # what the stage form refuses, with the words of its error
     "flexible_base/flexible_2r_free_time.yaml": "fixed duration",

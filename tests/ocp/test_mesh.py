@@ -71,3 +71,20 @@ def test_carried_errors_verify_on_the_shared_budgets_mesh(carried_plan):
     assert plans["shared"].verified  # one refinement
     assert plans["split"].status == "unverified"  # the split rule needs one more (doubling)
     assert meshing.passive_deviation(plans["shared"]) <= 2 * meshing.BUDGET
+
+
+def test_the_default_mesh_halves_the_intervals_where_rest_to_rest_motions_fail():
+    """planar_3r on 50 uniform intervals fails the gate in its end intervals (the motion
+    starts and stops its accelerations there); auto's first grid, the same intervals with the
+    first and last halved, verifies at once."""
+    case = load_case(PROBLEMS / "free_floating/planar_3r.yaml")
+    case.transcription.intervals = 50
+    uniform = Problem(case, quiet=True).solve()
+    assert uniform.status == "unverified"
+    errors = meshing.local_errors(uniform)
+    assert int(np.argmax(errors)) in (0, 49) and np.sort(errors)[-3] < 1.0  # only the ends
+    auto = Problem(load_case(PROBLEMS / "free_floating/planar_3r.yaml"), quiet=True).solve()
+    assert auto.transcription.intervals == 52 and auto.verified
+    spans = np.diff(auto.transcription.mesh)
+    np.testing.assert_allclose(spans[[0, 1, -2, -1]], 0.01)
+    np.testing.assert_allclose(spans[2:-2], 0.02)

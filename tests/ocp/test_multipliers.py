@@ -20,6 +20,13 @@ from planner.ocp.stage import StageNLP
 P1 = PROBLEMS / "free_floating/planar_3r.yaml"  # 50 -> 52 intervals on its first refinement
 
 
+def _uniform(path, intervals: int = 50):
+    """The case on ``intervals`` uniform intervals (auto's default mesh verifies P1 at once)."""
+    case = load_case(path)
+    case.transcription.intervals = intervals
+    return case
+
+
 def _nlp(path, method=None, **options) -> CollocationNLP:
     case = load_case(path)
     case.solver.compile = False
@@ -68,7 +75,7 @@ def refinement():
     """P1 solved on 50 intervals (unverified: its replay asks for more), the gate's refined
     build, and the refined solve from the motion alone and from the motion and the
     multipliers."""
-    problem = pipeline.build(P1)
+    problem = pipeline.build(_uniform(P1))
     plan = problem.solve()
     assert plan.status == "unverified"
     refined = problem.remeshed(refined_mesh(plan), plan)
@@ -93,7 +100,7 @@ def test_carried_multipliers_approximate_the_finer_grids_own():
     weight halves): each block of the carried lam_g against the 100-interval optimum's own,
     measured 0.5% (defects), 2.9% (momentum rows), 11.9% (point rows); without the ratio of
     the scales the defects' would be 50% off, without the weights the momentum rows' 100%."""
-    problem = pipeline.build(P1)
+    problem = pipeline.build(_uniform(P1))
     plan = problem.solve()
     finer = problem.remeshed(np.linspace(0.0, 1.0, 101), plan)
     own = finer.solve(warm_start=plan, multipliers=True)
@@ -127,7 +134,7 @@ def test_the_pipelines_refinements_start_from_them(monkeypatch):
         return original(self, guess, problem, quiet=quiet, multipliers=multipliers)
 
     monkeypatch.setattr(CollocationNLP, "solve", recorded)
-    plan = pipeline.solve(P1, quiet=True)
+    plan = pipeline.solve(_uniform(P1), quiet=True, refine=True)
     assert len(plan.attempts) >= 2 and plan.verified
     assert seen == [False] + [True] * (len(plan.attempts) - 1)
 

@@ -54,7 +54,7 @@ def test_reactionless_reachable_goal_keeps_the_satellite_attitude():
     np.testing.assert_allclose(case.task.goal, law.y_end, atol=1e-8)  # the file is what it says
 
     plan = planner.solve(case, quiet=True)
-    assert plan.transcription.intervals == 50  # auto: verified on the first grid
+    assert plan.transcription.intervals == 52  # auto: verified on the first grid
     assert plan.status == "optimal" and plan.verified
     assert plan.metrics["replay_deviation"] < 1e-6
     assert plan.metrics["base_attitude_change"] < 1e-6

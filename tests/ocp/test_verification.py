@@ -73,12 +73,13 @@ def test_stationary_times_are_the_interpolant_extrema(rng):
 
 
 def test_auto_refines_only_where_the_error_is():
-    """planar_3r from 50 uniform intervals (its midpoint base rates are off by 1.4x their
-    tolerance): the next mesh splits a few intervals, not all, and verifies."""
-    plan = planner.solve(load_case(PROBLEMS / "free_floating/planar_3r.yaml"), quiet=True)
+    """free_joint_3r from auto's first grid (52 intervals; its base rates off by 10x their
+    tolerance in a third of them): the next mesh splits some intervals, not all, and
+    verifies."""
+    plan = planner.solve(load_case(PROBLEMS / "free_joint/free_joint_3r.yaml"), quiet=True)
     assert plan.verified
-    assert plan.attempts[0]["intervals"] == 50 and plan.attempts[0]["status"] == "unverified"
-    assert 50 < plan.transcription.intervals < 100
+    assert plan.attempts[0]["intervals"] == 52 and plan.attempts[0]["status"] == "unverified"
+    assert 52 < plan.transcription.intervals < 104
     assert not plan.transcription.uniform
     spans = np.diff(plan.transcription.mesh)
     assert spans.min() < 0.75 * spans.max()
@@ -88,7 +89,7 @@ def test_auto_refines_only_where_the_error_is():
 
 def test_solution_records_the_gate_and_the_grid(tmp_path):
     out = tmp_path / "p"
-    assert main(["solve", str(PROBLEMS / "free_floating/planar_3r.yaml"), "--quiet",
+    assert main(["solve", str(PROBLEMS / "free_joint/free_joint_3r.yaml"), "--quiet",
                  "--no-plots", "--out", str(out)]) == 0
     data = json.loads((out / "solution.json").read_text())
     grid = data["transcription"]
@@ -96,7 +97,7 @@ def test_solution_records_the_gate_and_the_grid(tmp_path):
     assert len(grid["mesh"]) == grid["intervals"] + 1 and grid["mesh"][-1] == 1.0
     checks = data["verification"]
     assert {"passive_position", "passive_rate", "limit.position", "limit.velocity",
-            "limit.torque", "torque", "objective.base_motion", "objective.effort"} <= set(checks)
+            "limit.torque", "torque", "objective.effort"} <= set(checks)
     assert all(set(c) >= {"value", "tolerance", "ok"} and c["ok"] for c in checks.values())
     # read back: the same mesh and checks
     assert main(["simulate", str(out / "solution.json"), "--no-plots", "--extra", "0.5"]) == 0

@@ -56,7 +56,7 @@ def test_a_grid_gives_the_rows_of_separate_solves(scheduler, tmp_path, capsys):
                      *(item for s in sets for item in ("--set", s))])
         solution = json.loads((folder / "solution.json").read_text())
         assert code == 0 and row["status"] == solution["status"] == "optimal"
-        assert row["intervals"] == solution["transcription"]["intervals"] == 50
+        assert row["intervals"] == solution["transcription"]["intervals"] == 52
         assert not row["refined"] and row["iterations"] == solution["iterations"]
         expected = {**{f"objective.{k}": v for k, v in solution["objective"].items()},
                     **{f"metrics.{k}": v for k, v in solution["metrics"].items()}}
@@ -70,8 +70,8 @@ def test_a_grid_gives_the_rows_of_separate_solves(scheduler, tmp_path, capsys):
 
 
 def test_a_case_refined_alone_is_the_separate_refined_solve(scheduler):
-    """On a stiffer base the 50-interval grid fails the gate: each case is refined on its own
-    (the built problem stays on 50 intervals), as ``planner.solve`` refines it."""
+    """On a stiffer base the first grid fails the gate: each case is refined on its own (the
+    built problem stays on its first grid), as ``planner.solve`` refines it."""
     vary = {"model.base.stiffness": [400.0], "task.duration": [2.6, 2.8, 3.0]}
     rows = planner.sweep(FLEXIBLE, vary, scheduler=scheduler).to_pylist()
     assert any(r["build_time_s"] == 0.0 for r in rows)  # 3 cases, 2 workers: one re-solved
@@ -79,7 +79,7 @@ def test_a_case_refined_alone_is_the_separate_refined_solve(scheduler):
         alone = planner.solve(planner.load_case(FLEXIBLE, [
             "model.base.stiffness=400.0", f"task.duration={row['task.duration']!r}"]),
             quiet=True)
-        assert row["refined"] and row["intervals"] == alone.transcription.intervals == 100
+        assert row["refined"] and row["intervals"] == alone.transcription.intervals > 52
         assert row["status"] == alone.status == "optimal"
         for key, value in alone.objective.items():  # measured: equal to the last bit
             assert row[f"objective.{key}"] == pytest.approx(value, rel=1e-9, abs=1e-15)
