@@ -346,9 +346,11 @@ def run(out_dir: str | Path = "results", repeats: int = REPEATS, root: Path | No
 
 
 def _planner_rows(label: str, path: Path, repeats: int) -> tuple[dict, object]:
-    """planner's rows of one problem: its first grid, the grid the gate refines it to (where
-    the first does not verify), the fatrop backend on the verified one, and for P3 the
-    Hermite-Simpson variant of the speed target with both backends."""
+    """planner's rows of one problem: the peers' grid (50 uniform intervals), the grid the gate
+    reaches from the case file where that one does not verify (its default first grid and
+    refinements), the fatrop backend on the verified one, and for P3 the Hermite-Simpson
+    variant of the speed target with both backends. Each row's first solve is the case file's
+    (its default grid and the gate)."""
     print(f"{label}: planner ...", flush=True)
     uniform = np.linspace(0.0, 1.0, DEFAULT_INTERVALS + 1)  # the peers' grid: T / 50 steps
     entry = {"planner": planner_entry(path, repeats, uniform)}

@@ -89,8 +89,8 @@ def _solve(sub) -> None:
     solve.add_argument("--set", action="append", metavar="KEY.PATH=VALUE",
                        help="override a case value, e.g. --set transcription.intervals=100")
     solve.add_argument("--refine", action="store_true",
-                       help="while the replay contradicts the plan, double the intervals "
-                            "(up to three times)")
+                       help="while the replay contradicts the plan, refine the mesh where "
+                            "the error is (up to 5 times), as intervals: auto does")
     solve.add_argument("--quiet", action="store_true", help="no IPOPT progress output")
     solve.add_argument("--dt", type=float, help="resample trajectory.csv with this step [s]")
     solve.add_argument("--extra", type=float, default=3.0,

@@ -13,8 +13,9 @@ Where the motion carries its errors on (a lightly damped base or link: the repla
 deviation over the whole motion exceeds the worst interval's by more than ``CARRIED``), the
 intervals share one budget instead: the global deviation is taken as the sum of the local errors
 (scaled to the measured deviation, c_k), splitting interval k into p_k pieces takes its share to
-c_k / p_k ** order, and the pieces are the fewest that bring the sum to ``BUDGET`` of the
-tolerance (equidistribution: p_k ~ c_k ** (1 / (order + 1))). Measured on ur10_mast's 127
+c_k / p_k ** order, and the pieces are the fewest of the equidistributed family
+p_k = ceil(s c_k ** (1 / (order + 1))) that bring the sum to ``BUDGET`` of the tolerance (and
+never fewer than the split rule gives an interval). Measured on ur10_mast's 127
 intervals (deviation 3.5x the tolerance, the worst interval's 1.2x): the split rule added one
 interval and left the deviation as it was; doubling cut it 15x, the local errors' sum 7.7x
 (order 3). Where one refinement cannot reach the budget (all intervals at 4 pieces), the split
@@ -87,11 +88,13 @@ def split_pieces(errors: np.ndarray, order: int) -> np.ndarray:
 
 
 def shared_pieces(errors: np.ndarray, deviation: float, order: int) -> np.ndarray | None:
-    """The fewest pieces per interval that bring the deviation, as the sum of the local errors
-    scaled to it, to ``BUDGET``; None where 4 pieces everywhere would not."""
-    if deviation * MAX_PIECES ** -order > BUDGET or errors.sum() <= 0.0:
+    """Pieces per interval, ``ceil(s * share ** (1 / (order + 1)))`` with the smallest scale s
+    that brings the deviation, as the sum of the local errors scaled to it, to ``BUDGET``; None
+    where 4 pieces everywhere would not (or the errors are not finite and positive)."""
+    total = errors.sum()
+    if deviation * MAX_PIECES ** -order > BUDGET or not np.isfinite(total) or total <= 0.0:
         return None
-    share = errors * (deviation / errors.sum())
+    share = deviation * (errors / total)
     weight = share ** (1.0 / (order + 1))
 
     def pieces(scale: float) -> np.ndarray:
@@ -116,8 +119,8 @@ def refined_mesh(plan) -> np.ndarray:
     deviation = passive_deviation(plan)
     if deviation > 1.0 and deviation > CARRIED * passive.max():  # carried: one shared budget
         shared = shared_pieces(passive, deviation, order)
-        if shared is not None:
-            pieces = np.maximum(shared, split_pieces(other, order))
+        if shared is not None:  # never fewer than the split rule's (an interval above 1)
+            pieces = np.maximum(shared, pieces)
     if not np.any(pieces > 1):  # nothing stands out: double
         pieces = np.full(len(passive), 2)
     return split_mesh(mesh, pieces)

@@ -14,7 +14,8 @@ the finer optimum's own for the defects, 2.9% for the momentum rows, 100% withou
 weights).
 
 With them IPOPT starts at a small barrier (``REFINE_OPTIONS``). Measured on the first
-refinement of the library's twelve refining cases, against the motion alone: 103 iterations in
+refinement of the library's twelve cases that refined from 50 uniform intervals (before the
+default first grid halved its end intervals), against the motion alone: 103 iterations in
 all against 180 (Kinova 22 -> 6, Panda 20 -> 7, long_reach_6r 32 -> 12, ur10_mast 22 -> 13;
 flexible_arm_2link's 50 -> 142 intervals 12 -> 20), the same J to 5e-9 relative except
 flexible_2r_reactionless, whose J of 5e-9 (under IPOPT's tol) moves by 5e-4 relative.

@@ -206,9 +206,11 @@ def graded_mesh(intervals: int) -> np.ndarray:
     """``intervals`` uniform intervals with the first and the last halved (intervals + 2 in
     all): where ``intervals: auto`` starts. A rest-to-rest motion starts and stops its
     accelerations there, and that is where the library's first grids failed: on 50 uniform
-    intervals every free-floating and free-joint case that failed the replay gate failed it in the
-    first or last interval (Kinova's last at 6.9x the tolerance, every other below 0.35x), and the
+    intervals every free-floating case that failed the replay gate failed it in the first or
+    last interval alone (Kinova's last at 6.9x the tolerance, every other below 0.35x), and the
     refinement split just those (50 -> 51 or 52)."""
+    if intervals < 2:
+        raise ValueError("a graded mesh needs at least 2 intervals")
     mesh = np.linspace(0.0, 1.0, intervals + 1)
     return np.concatenate([[0.0, mesh[1] / 2], mesh[1:-1], [(mesh[-2] + 1.0) / 2, 1.0]])
 

@@ -1,7 +1,7 @@
 # Reference problem P1 (planner bench peers): the planar free-floating 3R. Base: 40 kg,
 # Izz 6.67 kg m^2, free in x, y, yaw, at rest. Arm: 3R at (0.5, 0), links 1.0/1.0/0.5 m,
 # 4/3/2 kg. Rest-to-rest from q = 0 to (pi/3, -pi/4, pi/6) in 5 s, |tau| <= 10 N m, minimizing
-# the integral of (yaw rate^2 + 1e-3 |tau|^2). Intervals auto: the peers' grid is the first, 50.
+# the integral of (yaw rate^2 + 1e-3 |tau|^2). Intervals auto; the peers' grid: 50 uniform.
 # Zero gravity.
 name: p1_planar_3r
 model:

@@ -2,7 +2,7 @@
 # passive rotation about z, inertia 2.0 kg m^2, K = 200 N m/rad, D = 0.5 N m s/rad. Arm at
 # (0.3, 0): links 0.5/0.4 m, 2.0/1.0 kg. Rest-to-rest from (0, 0) to (pi/2, -pi/3) in 2 s,
 # |tau| <= 5 N m, minimizing the residual vibration energy at T + 1e-3 integral |tau|^2.
-# Intervals auto: the peers' grid is the first, 50. Zero gravity.
+# Intervals auto; the peers' grid: 50 uniform. Zero gravity.
 name: p2_flexible_2r
 model:
   urdf: ../../models/flexible_base_2r.urdf

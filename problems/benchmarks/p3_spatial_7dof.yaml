@@ -1,6 +1,6 @@
 # Reference problem P3 (planner bench peers, planner only): the 7-DOF arm on a free 6-DOF
 # satellite with a reactionless-reachable goal (the attitude-only law's end point, as in
-# problems/free_floating/spatial_7dof_attitude.yaml). trapezoidal, intervals auto (from 50).
+# problems/free_floating/spatial_7dof_attitude.yaml). trapezoidal, intervals auto (from 52).
 name: p3_spatial_7dof
 model:
   urdf: ../../models/spatial_7dof_satellite.urdf

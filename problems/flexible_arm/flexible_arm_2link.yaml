@@ -1,6 +1,6 @@
 # Flexible-arm manipulator: two links, each two rigid segments joined at mid-span by a virtual
 # elastic joint (lumped model of Yoshikawa and Hosoda). With these stiffnesses the arm's two
-# bending modes are at about 1.5 and 8.7 Hz (straight arm); the default grid (auto, from 50
+# bending modes are at about 1.5 and 8.7 Hz (straight arm); the default grid (auto, from 52
 # intervals) is refined where the replay shows the 8.7 Hz mode unresolved.
 name: flexible_arm_2link
 model:

@@ -3,6 +3,8 @@ the motion carries it on, each judged by the replay gate on the mesh it proposes
 
 from __future__ import annotations
 
+from types import SimpleNamespace
+
 import numpy as np
 import pytest
 from support import PROBLEMS
@@ -23,8 +25,8 @@ def test_shared_pieces_meet_the_budget_with_the_fewest_pieces():
     assert pieces[7] == 1 and pieces.min() >= 1 and pieces.max() <= meshing.MAX_PIECES
     order_of = np.argsort(errors)
     assert np.all(np.diff(pieces[order_of]) >= 0)  # more error, never fewer pieces
-    # fewer than halving everything, which meets the budget too (3.5 / 8 <= 0.5)
-    assert pieces.sum() < 2 * len(errors)
+    # fewer than halving every interval that errs, which meets the budget too (3.5 / 8 <= 0.5)
+    assert pieces.sum() - 1 < 2 * np.count_nonzero(errors)
     # the budget is tight: one piece fewer on every split interval misses it
     fewer = np.where(pieces > 1, pieces - 1, 1)
     assert np.sum(share * fewer ** -3.0) > meshing.BUDGET
@@ -70,7 +72,23 @@ def test_carried_errors_verify_on_the_shared_budgets_mesh(carried_plan):
              for name, mesh in (("shared", shared), ("split", split))}
     assert plans["shared"].verified  # one refinement
     assert plans["split"].status == "unverified"  # the split rule needs one more (doubling)
-    assert meshing.passive_deviation(plans["shared"]) <= 2 * meshing.BUDGET
+    assert len(shared) - 1 < 2 * (len(split) - 1)  # the split rule's next step: doubling (394)
+
+
+def test_an_interval_above_the_tolerance_is_split_under_the_shared_budget_too(monkeypatch):
+    """Twelve intervals at 2.3x, one at 1.01x, deviation 3.0 (carried): the budget alone would
+    leave the last whole; the split rule's two pieces stand."""
+
+    plan = SimpleNamespace(  # what refined_mesh reads of a plan, besides its errors
+        transcription=SimpleNamespace(mesh=np.linspace(0.0, 1.0, 14), has_midpoints=True),
+        verification={"passive_rate": SimpleNamespace(value=3.0, tolerance=1.0)})
+
+    passive = np.array([2.3] * 12 + [1.01])
+    alone = meshing.shared_pieces(passive, 3.0, 3)
+    assert alone[-1] == 1
+    monkeypatch.setattr(meshing, "interval_errors", lambda plan: (passive, np.zeros(13)))
+    mesh = meshing.refined_mesh(plan)
+    assert np.all(np.diff(mesh)[-2:] == pytest.approx(1 / 26))
 
 
 def test_the_default_mesh_halves_the_intervals_where_rest_to_rest_motions_fail():

@@ -40,11 +40,11 @@ def _case(path, **changes):
 
 def test_reactionless_reachable_goal_keeps_the_satellite_attitude():
     """The goal of planar_3r_reactionless.yaml is the end of the attitude-only law; the plan
-    (Hermite-Simpson, 50 intervals) ends with the base attitude unchanged to < 1e-6 rad in its
-    replay. The goal is checked on end states the plan does not fix: the replay's (the
+    (Hermite-Simpson, auto's 52 intervals) ends with the base attitude unchanged to < 1e-6 rad in
+    its replay. The goal is checked on end states the plan does not fix: the replay's (the
     interpolant at T, at rest) and the open-loop one of its torques through pin.aba, which
     ends 8.5e-5 rad from the goal, 4.4e-5 rad/s from rest, the satellite turned 1.8e-6 rad
-    (measured)."""
+    (measured on 50 uniform intervals)."""
     case = load_case(REACHABLE)
     system = build_system(case)
     dyn = NumericDynamics(system)

@@ -73,16 +73,14 @@ def test_stationary_times_are_the_interpolant_extrema(rng):
 
 
 def test_auto_refines_only_where_the_error_is():
-    """free_joint_3r from auto's first grid (52 intervals; its base rates off by 10x their
-    tolerance in a third of them): the next mesh splits some intervals, not all, and
-    verifies."""
+    """free_joint_3r from auto's first grid (52 intervals; on 50 uniform ones its base rates were
+    off by 10x their tolerance): the next mesh splits some intervals, not all, and verifies."""
     plan = planner.solve(load_case(PROBLEMS / "free_joint/free_joint_3r.yaml"), quiet=True)
     assert plan.verified
     assert plan.attempts[0]["intervals"] == 52 and plan.attempts[0]["status"] == "unverified"
     assert 52 < plan.transcription.intervals < 104
-    assert not plan.transcription.uniform
     spans = np.diff(plan.transcription.mesh)
-    assert spans.min() < 0.75 * spans.max()
+    assert np.isclose(spans, 0.02).sum() >= 10  # first-grid intervals left whole
     assert plan.refinement == {"requested": "auto", "refinements": len(plan.attempts) - 1,
                                "reason": "verified"}
 
