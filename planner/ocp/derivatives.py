@@ -42,6 +42,11 @@ def use_threads(count: int) -> None:
     THREADS = max(1, int(count))
 
 
+def threaded(work: float, K: int) -> bool:
+    """Whether a map of K points of ``work`` instructions each runs on THREADS threads."""
+    return THREADS > 1 and work * K >= THREADED_WORK
+
+
 def mapped(function: ca.Function, K: int, work: float | None = None) -> ca.Function:
     """``function`` over K points, on the machine's cores when the work pays for starting the
     threads (each call starts them: P2's per-point functions, 11-76 k instructions over the
@@ -49,9 +54,36 @@ def mapped(function: ca.Function, K: int, work: float | None = None) -> ca.Funct
     instructions when it cannot say (compiled), in interpreted-instruction equivalents."""
     if work is None:
         work = function.n_instructions()
-    if THREADS > 1 and work * K >= THREADED_WORK:
+    if threaded(work, K):
         return function.map(K, "thread", THREADS)
     return function.map(K)
+
+
+_solver_blas_loaded = False
+
+
+def load_solver_blas(single_threaded: bool) -> None:
+    """Load CasADi's IPOPT, and with it the OpenBLAS its MUMPS calls (once per process: the
+    first call decides), on one BLAS thread where ``single_threaded`` (``OPENBLAS_NUM_THREADS``,
+    read once as that library loads; a value the user set is kept; numpy's own BLAS, loaded
+    before, is not affected). The NLP solved first says: where its per-point derivatives run
+    interpreted on both cores (a first solve), OpenBLAS's workers take a core from them:
+    Panda's first-solve IPOPT 2.02-2.09 -> 1.73-1.79 s, Kinova's 0.93-0.97 -> 0.76-0.81 s
+    (alternating runs); ``openblas_set_num_threads(1)`` on the loaded library around the solve
+    did not do it (2.0 s). Compiled derivatives keep the default: Panda's compiled repeats ran
+    6-9% slower on one BLAS thread (P1-P3 within noise)."""
+    global _solver_blas_loaded
+    if _solver_blas_loaded:
+        return
+    _solver_blas_loaded = True
+    unset = "OPENBLAS_NUM_THREADS" not in os.environ
+    if single_threaded and unset:
+        os.environ["OPENBLAS_NUM_THREADS"] = "1"
+    try:
+        ca.nlpsol("blas", "ipopt", {"x": ca.SX.sym("x"), "f": 0}, {"print_time": False})
+    finally:
+        if single_threaded and unset:
+            del os.environ["OPENBLAS_NUM_THREADS"]
 
 
 def maybe_compiled(functions: list[ca.Function], setting: bool | str, *, name: str, label: str,

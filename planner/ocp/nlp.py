@@ -183,6 +183,7 @@ class CollocationNLP:
             (derivatives or settings.derivatives)
         self.compile = settings.compile if compile is None else compile
         self.quiet, self.compiled, self._pending = quiet, False, None
+        self._interpreted_on_threads = False  # long interpreted per-point maps on the cores
         self.costs = costs.CostSum(problem)
         self.uses_equilibrium = bool(problem.weights.residual_vibration and problem.gravity_acts)
         self.layout = self._layout(midpoints)
@@ -435,6 +436,7 @@ class CollocationNLP:
 
     def _nlpsol(self, options: dict[str, Any]) -> ca.Function:
         """``nlpsol`` with these options; IPOPT's refusal of a user option is bad input."""
+        dv.load_solver_blas(single_threaded=self._interpreted_on_threads)
         try:
             return ca.nlpsol("planner", "ipopt", self._nlp, options)
         except RuntimeError as error:
@@ -518,6 +520,8 @@ class CollocationNLP:
         # share between threads
         work = [f.n_instructions() / (dv.COMPILED_SPEEDUP if self.compiled else 1.0)
                 for f in parts["functions"]]
+        self._interpreted_on_threads = not self.compiled and any(
+            dv.threaded(v, K) for v in work)  # the solver's BLAS: dv.load_solver_blas
         z_size, ng = 3 * self.layout.nv, self.g.shape[0]
         T = self.parameters.of(par, "T")
         Zm = ca.reshape(self._points, z_size, K)
