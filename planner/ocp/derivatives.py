@@ -18,9 +18,14 @@ matrix.
 
 from __future__ import annotations
 
+import ctypes
 import os
 import sys
+from collections.abc import Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass
+from functools import cache
+from pathlib import Path
 
 import casadi as ca
 import numpy as np
@@ -59,31 +64,42 @@ def mapped(function: ca.Function, K: int, work: float | None = None) -> ca.Funct
     return function.map(K)
 
 
-_solver_blas_loaded = False
+@cache
+def _solver_blas() -> ctypes.CDLL | None:
+    """The OpenBLAS that CasADi's MUMPS (IPOPT's linear solver) calls, where it can be told its
+    thread count; None elsewhere. The wheel ships three copies of it (.so, .so.0, .so.0.3,
+    not links): the one IPOPT links is .so.0; loading another would start another library."""
+    for path in Path(ca.__file__).parent.glob("libcasadi-tp-openblas.so.0"):
+        try:
+            library = ctypes.CDLL(str(path))
+            library.openblas_get_num_threads.restype = ctypes.c_int
+            library.openblas_set_num_threads.argtypes = [ctypes.c_int]
+            return library
+        except (OSError, AttributeError):
+            return None
+    return None
 
 
-def load_solver_blas(single_threaded: bool) -> None:
-    """Load CasADi's IPOPT, and with it the OpenBLAS its MUMPS calls (once per process: the
-    first call decides), on one BLAS thread where ``single_threaded`` (``OPENBLAS_NUM_THREADS``,
-    read once as that library loads; a value the user set is kept; numpy's own BLAS, loaded
-    before, is not affected). The NLP solved first says: where its per-point derivatives run
-    interpreted on both cores (a first solve), OpenBLAS's workers take a core from them:
-    Panda's first-solve IPOPT 2.02-2.09 -> 1.73-1.79 s, Kinova's 0.93-0.97 -> 0.76-0.81 s
-    (alternating runs); ``openblas_set_num_threads(1)`` on the loaded library around the solve
-    did not do it (2.0 s). Compiled derivatives keep the default: Panda's compiled repeats ran
-    6-9% slower on one BLAS thread (P1-P3 within noise)."""
-    global _solver_blas_loaded
-    if _solver_blas_loaded:
+@contextmanager
+def solver_blas_threads(count: int | None) -> Iterator[None]:
+    """The solver's BLAS on ``count`` threads inside the block (None, or a user's
+    ``OPENBLAS_NUM_THREADS``: as it is). Where the per-point derivatives run interpreted on both
+    cores (a first solve), OpenBLAS's workers, spinning for a while after each factorization,
+    take a core from them: on one BLAS thread Panda's first-solve IPOPT went 1.97-2.07 ->
+    1.74-1.80 s (three alternating runs; OPENBLAS_NUM_THREADS=1 for the whole process did the
+    same), while its compiled repeats, whose maps are short, ran 6-9% slower (P1-P3 within
+    noise): compiled solves keep the default."""
+    library = _solver_blas() if count is not None and \
+        "OPENBLAS_NUM_THREADS" not in os.environ else None
+    if library is None:
+        yield
         return
-    _solver_blas_loaded = True
-    unset = "OPENBLAS_NUM_THREADS" not in os.environ
-    if single_threaded and unset:
-        os.environ["OPENBLAS_NUM_THREADS"] = "1"
+    before = library.openblas_get_num_threads()
+    library.openblas_set_num_threads(count)
     try:
-        ca.nlpsol("blas", "ipopt", {"x": ca.SX.sym("x"), "f": 0}, {"print_time": False})
+        yield
     finally:
-        if single_threaded and unset:
-            del os.environ["OPENBLAS_NUM_THREADS"]
+        library.openblas_set_num_threads(before)
 
 
 def maybe_compiled(functions: list[ca.Function], setting: bool | str, *, name: str, label: str,

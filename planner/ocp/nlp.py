@@ -436,7 +436,6 @@ class CollocationNLP:
 
     def _nlpsol(self, options: dict[str, Any]) -> ca.Function:
         """``nlpsol`` with these options; IPOPT's refusal of a user option is bad input."""
-        dv.load_solver_blas(single_threaded=self._interpreted_on_threads)
         try:
             return ca.nlpsol("planner", "ipopt", self._nlp, options)
         except RuntimeError as error:
@@ -521,7 +520,7 @@ class CollocationNLP:
         work = [f.n_instructions() / (dv.COMPILED_SPEEDUP if self.compiled else 1.0)
                 for f in parts["functions"]]
         self._interpreted_on_threads = not self.compiled and any(
-            dv.threaded(v, K) for v in work)  # the solver's BLAS: dv.load_solver_blas
+            dv.threaded(v, K) for v in work)  # the solver's BLAS: dv.solver_blas_threads
         z_size, ng = 3 * self.layout.nv, self.g.shape[0]
         T = self.parameters.of(par, "T")
         Zm = ca.reshape(self._points, z_size, K)
@@ -731,7 +730,8 @@ class CollocationNLP:
         par = self.parameters.values(problem, scale)
         solver_name = "IPOPT" if self.backend_name == "ipopt" else self.backend_name
         start_duals = {"lam_g0": duals[0], "lam_x0": duals[1]} if duals else {}
-        with activity(f"solving with {solver_name}"):
+        with activity(f"solving with {solver_name}"), \
+                dv.solver_blas_threads(1 if self._interpreted_on_threads else None):
             result = solver(x0=x0, p=par, lbx=lbw, ubx=ubw, lbg=lbg, ubg=ubg, **start_duals)
         stats = solver.stats()
         if stats.get("return_status") == "Invalid_Option":  # e.g. an HSL solver, no library
