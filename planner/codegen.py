@@ -4,7 +4,8 @@
 with ``cc -O1 -fno-tree-dominator-opts`` (gcc's dominator optimizations are superlinear on
 CasADi's long straight-line code: 48 s instead of 6 s for the spatial model's per-point Hessian,
 for the same speed); the library is cached under ``$PLANNER_CACHE`` (default ``~/.cache/planner``)
-keyed by the SHA-256 of the function's serialization, so the compile is paid once per distinct
+keyed by the SHA-256 of the function's serialization (or, for a function ``derived`` from a
+smaller one, of that one's and the derivation's), so the compile is paid once per distinct
 function. The compile runs in a scratch folder beside the cache entries, each library renamed
 into place when complete; an interrupt terminates the compilers and removes the folder
 (``planner.interrupts``), so that no partial entry is ever cached. Where no C compiler is
@@ -83,9 +84,30 @@ def serialized(function: ca.Function) -> str:
     return text
 
 
+_derived: dict[int, tuple[ca.Function, str]] = {}  # by id, the function and its key text
+
+
+def derived(function: ca.Function, source: ca.Function, recipe: str) -> ca.Function:
+    """Record that ``function`` is ``recipe`` applied to ``source`` (e.g. the Hessian of a
+    small per-point function): its cache key is then the recipe and the source's serialization
+    instead of its own, which costs more the larger it is (Panda's four per-point derivatives,
+    51-84 k instructions: 80-120 ms per build; their sources serialize in ~1 ms). The recipe
+    must name everything else the function depends on (the code that derives it)."""
+    _derived[id(function)] = (function, f"{recipe}\n{source.serialize()}")
+    return function
+
+
+def fingerprint(function: ca.Function) -> str:
+    """What the cache keys ``function`` by: its derivation (``derived``) or its serialization."""
+    entry = _derived.get(id(function))
+    if entry is not None and entry[0] is function:
+        return entry[1]
+    return serialized(function)
+
+
 def library_path(function: ca.Function, flags: tuple[str, ...] = FLAGS) -> Path:
-    """Where the compiled library of ``function`` is cached (keyed by its serialization)."""
-    digest = hashlib.sha256(serialized(function).encode() + " ".join(flags).encode())
+    """Where the compiled library of ``function`` is cached (keyed by its ``fingerprint``)."""
+    digest = hashlib.sha256(fingerprint(function).encode() + " ".join(flags).encode())
     return cache_dir() / f"{function.name()}_{digest.hexdigest()[:24]}.so"
 
 
@@ -98,10 +120,11 @@ def compiled(function: ca.Function, flags: tuple[str, ...] = FLAGS) -> ca.Functi
     return compiled_many([function], flags)[0]
 
 
-def compiled_many(functions: list[ca.Function], flags: tuple[str, ...] = FLAGS
-                  ) -> list[ca.Function]:
-    """Compile several functions at once (one compiler process each, in parallel)."""
-    libraries = [library_path(f, flags) for f in functions]
+def compiled_many(functions: list[ca.Function], flags: tuple[str, ...] = FLAGS,
+                  libraries: list[Path] | None = None) -> list[ca.Function]:
+    """Compile several functions at once (one compiler process each, in parallel), into
+    ``libraries`` (default: their ``library_path``)."""
+    libraries = libraries or [library_path(f, flags) for f in functions]
     missing = [(f, lib) for f, lib in zip(functions, libraries, strict=True) if not lib.exists()]
     if missing:
         cc = compiler()
@@ -144,6 +167,11 @@ def background_allowed() -> bool:
 
 def pending_path(library: Path) -> Path:
     return library.with_suffix(".pending")
+
+
+def library_of(marker: Path) -> Path:
+    """The library a pending marker (``pending_path``) stands for."""
+    return marker.with_suffix(".so")
 
 
 def failed_path(library: Path) -> Path:
@@ -258,7 +286,8 @@ def _compile_pending(flags: tuple[str, ...], markers: list[Path]) -> None:
     threading.Thread(target=heartbeat, daemon=True).start()
     try:
         functions = [ca.Function.deserialize(marker.read_text()) for marker in markers]
-        compiled_many(functions, flags)
+        # where the starting process looks (a derived function's key is not its serialization)
+        compiled_many(functions, flags, [library_of(marker) for marker in markers])
     except (RuntimeError, OSError) as error:
         for marker in markers:
             failed_path(marker).write_text(f"{error}\n")

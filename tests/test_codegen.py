@@ -138,3 +138,30 @@ def test_a_stale_pending_marker_does_not_block_a_compile(cache):
     x = np.array([0.3, -0.2, 1.1])
     compiled = ca.external(function.name(), str(library))
     assert np.allclose(np.array(compiled(x)), np.array(function(x)), rtol=0, atol=1e-15)
+
+
+def test_derived_functions_are_keyed_by_their_source_and_recipe(cache):
+    """The per-point derivatives are keyed by the small function they are derived from and the
+    code deriving them (``codegen.derived``), not by their own serialization: the same source
+    and recipe give the same function (built twice from separately loaded systems: equal
+    serializations), so the same key; another system or another recipe, another key."""
+    from planner.case import load_case
+    from planner.model.urdf import build_system
+    from planner.ocp.points import PointFunctions
+
+    def hessian(path):
+        system = build_system(load_case(path))
+        return PointFunctions(system).point_hessian(False)  # not the per-system cache
+
+    one, two = hessian(FLEXIBLE_2R), hessian(FLEXIBLE_2R)
+    assert one is not two and one.serialize() == two.serialize()
+    assert codegen.library_path(one) == codegen.library_path(two)
+    assert codegen.fingerprint(one) != codegen.serialized(one)  # not its own serialization
+    other = hessian(ROOT / "problems/free_floating/planar_3r.yaml")
+    assert codegen.library_path(other) != codegen.library_path(one)
+    source = PointFunctions(build_system(load_case(FLEXIBLE_2R))).constraint(False)
+    renamed = codegen.derived(ca.Function("point_hessian", [ca.SX.sym("x")], [0]), source,
+                              "another recipe")
+    assert codegen.library_path(renamed) != codegen.library_path(one)
+    plain = ca.Function("point_hessian", [ca.SX.sym("x")], [1])
+    assert codegen.fingerprint(plain) == plain.serialize()

@@ -11,12 +11,19 @@ of their combination with multipliers, which the NLP scatters into its own deriv
 
 from __future__ import annotations
 
+import hashlib
 from functools import cached_property
+from pathlib import Path
 
 import casadi as ca
 
+from planner import codegen
 from planner.model.symbolic import EquationsOfMotion
 from planner.model.system import PartitionedSystem, PerSystem
+
+# the derivatives' cache keys (``codegen.derived``): this file's code derives them from the
+# per-point functions, so a change to it is a new key
+RECIPES = hashlib.sha256(Path(__file__).read_bytes()).hexdigest()[:16]
 
 
 class PointFunctions(PerSystem):
@@ -57,7 +64,9 @@ class PointFunctions(PerSystem):
         """z -> d[residual; tau; wrench]/dz."""
         def build():
             stacked = ca.vertcat(*self._outputs(lift))
-            return ca.Function("point_jacobian", [self.z], [ca.jacobian(stacked, self.z)])
+            return codegen.derived(
+                ca.Function("point_jacobian", [self.z], [ca.jacobian(stacked, self.z)]),
+                self.constraint(lift), f"point_jacobian {RECIPES}")
         return self._cached(("jacobian", lift), build)
 
     def point_hessian(self, lift: bool) -> ca.Function:
@@ -66,7 +75,8 @@ class PointFunctions(PerSystem):
             stacked = ca.vertcat(*self._outputs(lift))
             lam = ca.SX.sym("lam", stacked.shape[0])
             H = ca.hessian(ca.dot(lam, stacked), self.z)[0]
-            return ca.Function("point_hessian", [self.z, lam], [H])
+            return codegen.derived(ca.Function("point_hessian", [self.z, lam], [H]),
+                                   self.constraint(lift), f"point_hessian {RECIPES}")
         return self._cached(("hessian", lift), build)
 
     def momentum(self, components: tuple[int, ...]) -> ca.Function:
@@ -77,16 +87,19 @@ class PointFunctions(PerSystem):
 
     def momentum_jacobian(self, components: tuple[int, ...]) -> ca.Function:
         """z -> dh/dz (the selected components)."""
-        return self._cached(("momentum_jacobian", components), lambda: ca.Function(
-            "momentum_jacobian", [self.z], [ca.jacobian(self._momentum(components), self.z)]))
+        return self._cached(("momentum_jacobian", components), lambda: codegen.derived(
+            ca.Function("momentum_jacobian", [self.z],
+                        [ca.jacobian(self._momentum(components), self.z)]),
+            self.momentum(components), f"momentum_jacobian {RECIPES}"))
 
     def momentum_hessian(self, components: tuple[int, ...]) -> ca.Function:
         """(z, lam) -> d^2 (lam . h) / dz^2, full symmetric pattern."""
         def build():
             h = self._momentum(components)
             lam = ca.SX.sym("lam", h.shape[0])
-            return ca.Function("momentum_hessian", [self.z, lam],
-                               [ca.hessian(ca.dot(lam, h), self.z)[0]])
+            return codegen.derived(ca.Function("momentum_hessian", [self.z, lam],
+                                               [ca.hessian(ca.dot(lam, h), self.z)[0]]),
+                                   self.momentum(components), f"momentum_hessian {RECIPES}")
         return self._cached(("momentum_hessian", components), build)
 
     def _momentum(self, components: tuple[int, ...]) -> ca.SX:
