@@ -226,6 +226,7 @@ VARIANTS = {  # name -> CollocationNLP keyword arguments
     "velocity defects": {"conserve_momentum": False},  # no free-base momentum rows
     "monotone barrier": {"ipopt": {"mu_strategy": "monotone"}},
     "IPOPT's own start": {"ipopt": {"warm_start_init_point": "no"}},  # the guess pushed 1e-2 in
+    "MUMPS's scaling": {"ipopt": {"mumps_permuting_scaling": 7, "mumps_scaling": 77}},
     "fatrop backend": {"backend": "fatrop"},  # the stage form, fatrop's Riccati
 }
 
@@ -498,7 +499,9 @@ def _ablation_section(results: dict) -> list[str]:
               "(7) (the base velocity defects instead; free bases only); **monotone barrier** = "
               "IPOPT's `mu_strategy: monotone` instead of the default `adaptive`; **IPOPT's own "
               "start** = `warm_start_init_point: no` (IPOPT moves the warm start 1e-2 into its "
-              "bounds instead of 1e-6); **fatrop backend** = `solver.backend: fatrop`: the "
+              "bounds instead of 1e-6); **MUMPS's scaling** = IPOPT's default "
+              "`mumps_permuting_scaling: 7, mumps_scaling: 77` (the default turns MUMPS's own "
+              "scaling of the KKT system off); **fatrop backend** = `solver.backend: fatrop`: the "
               "stage form of the same NLP solved by fatrop (its solve time in the IPOPT "
               "column).", "",
               "| case | N | variant | iterations | IPOPT [s] | status | replay deviation | "

@@ -46,6 +46,11 @@ from planner.trajectory import Trajectory
 
 WARM_START = {"ipopt.warm_start_init_point": "yes", "ipopt.warm_start_bound_push": 1e-6,
               "ipopt.warm_start_mult_bound_push": 1e-6}
+# MUMPS without its own scaling of the KKT system (IPOPT's defaults: the MC64 permuting
+# scaling 7 and the scaling 77, recomputed at every factorization; IPOPT scales the NLP itself):
+# every library case takes the same iterations to the same J (10 digits) in 0-31% less time
+# (Panda 1.50 -> 1.16 s); ur10_mast's first grid 117 -> 100 iterations, to the same J
+LINEAR_SOLVER = {"ipopt.mumps_permuting_scaling": 0, "ipopt.mumps_scaling": 0}
 
 
 def conserved_components(problem: PlanningProblem) -> list[tuple[int, int]]:
@@ -405,11 +410,13 @@ class CollocationNLP:
 
     def _ipopt_options(self, ipopt: dict[str, Any], quiet: bool) -> dict[str, Any]:
         """IPOPT with the adaptive barrier, started at the warm start as given (pushed 1e-6, not
-        1e-2, into the bounds): the ablation table of `planner bench solve` shows what each
-        buys; a case may override either. Without a guess (warm start "none") IPOPT's default
-        start is used (``WARM_START`` dropped)."""
+        1e-2, into the bounds), MUMPS without its own scaling (``LINEAR_SOLVER``): the
+        ablation table of `planner bench solve` shows what each buys; a case may override any.
+        Without a guess (warm start "none") IPOPT's default start is used (``WARM_START``
+        dropped)."""
         options = {"ipopt.tol": 1e-8, "ipopt.max_iter": 1000, "ipopt.mu_strategy": "adaptive",
-                   **WARM_START, "ipopt.print_level": 0 if quiet else 5, "ipopt.sb": "yes",
+                   **WARM_START, **LINEAR_SOLVER, "ipopt.print_level": 0 if quiet else 5,
+                   "ipopt.sb": "yes",
                    "print_time": False, **self._derivative_options}
         for key, value in ipopt.items():
             options[f"ipopt.{key}"] = value
