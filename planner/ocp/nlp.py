@@ -48,8 +48,9 @@ WARM_START = {"ipopt.warm_start_init_point": "yes", "ipopt.warm_start_bound_push
               "ipopt.warm_start_mult_bound_push": 1e-6}
 # MUMPS without its own scaling of the KKT system (IPOPT's defaults: the MC64 permuting
 # scaling 7 and the scaling 77, recomputed at every factorization; IPOPT scales the NLP itself):
-# every library case takes the same iterations to the same J (10 digits) in 0-31% less time
-# (Panda 1.50 -> 1.16 s); ur10_mast's first grid 117 -> 100 iterations, to the same J
+# on every library case's first grid the same iterations to the same J (10 digits) in up to a
+# third less time, ur10_mast's 117 -> 100 iterations to the same J (the ablation table); but P3
+# on 240 trapezoidal intervals takes 13 iterations from a fresh warm start instead of 7
 LINEAR_SOLVER = {"ipopt.mumps_permuting_scaling": 0, "ipopt.mumps_scaling": 0}
 
 
