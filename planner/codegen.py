@@ -93,7 +93,7 @@ def derived(function: ca.Function, source: ca.Function, recipe: str) -> ca.Funct
     instead of its own, which costs more the larger it is (Panda's four per-point derivatives,
     51-84 k instructions: 80-120 ms per build; their sources serialize in ~1 ms). The recipe
     must name everything else the function depends on (the code that derives it)."""
-    _derived[id(function)] = (function, f"{recipe}\n{source.serialize()}")
+    _derived[id(function)] = (function, f"{recipe}\n{serialized(source)}")
     return function
 
 
