@@ -227,6 +227,7 @@ VARIANTS = {  # name -> CollocationNLP keyword arguments
     "monotone barrier": {"ipopt": {"mu_strategy": "monotone"}},
     "IPOPT's own start": {"ipopt": {"warm_start_init_point": "no"}},  # the guess pushed 1e-2 in
     "MUMPS's scaling": {"ipopt": {"mumps_permuting_scaling": 7, "mumps_scaling": 77}},
+    "MUMPS's ordering": {"ipopt": {"mumps_pivot_order": 7}},  # its automatic choice, not QAMD
     "fatrop backend": {"backend": "fatrop"},  # the stage form, fatrop's Riccati
 }
 
@@ -501,7 +502,9 @@ def _ablation_section(results: dict) -> list[str]:
               "start** = `warm_start_init_point: no` (IPOPT moves the warm start 1e-2 into its "
               "bounds instead of 1e-6); **MUMPS's scaling** = IPOPT's default "
               "`mumps_permuting_scaling: 7, mumps_scaling: 77` (the default turns MUMPS's own "
-              "scaling of the KKT system off); **fatrop backend** = `solver.backend: fatrop`: the "
+              "scaling of the KKT system off); **MUMPS's ordering** = `mumps_pivot_order: 7` "
+              "(MUMPS's automatic choice of the fill-reducing ordering; the default is QAMD, 6); "
+              "**fatrop backend** = `solver.backend: fatrop`: the "
               "stage form of the same NLP solved by fatrop (its solve time in the IPOPT "
               "column).", "",
               "| case | N | variant | iterations | IPOPT [s] | status | replay deviation | "

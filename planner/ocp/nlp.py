@@ -47,11 +47,13 @@ from planner.trajectory import Trajectory
 WARM_START = {"ipopt.warm_start_init_point": "yes", "ipopt.warm_start_bound_push": 1e-6,
               "ipopt.warm_start_mult_bound_push": 1e-6}
 # MUMPS without its own scaling of the KKT system (IPOPT's defaults: the MC64 permuting
-# scaling 7 and the scaling 77, recomputed at every factorization; IPOPT scales the NLP itself):
-# on every library case's first grid the same iterations to the same J (10 digits) in up to a
-# third less time, ur10_mast's 117 -> 100 iterations to the same J (the ablation table); but P3
-# on 240 trapezoidal intervals takes 13 iterations from a fresh warm start instead of 7
-LINEAR_SOLVER = {"ipopt.mumps_permuting_scaling": 0, "ipopt.mumps_scaling": 0}
+# scaling 7 and the scaling 77, recomputed at every factorization; IPOPT scales the NLP itself),
+# ordered by QAMD (pivot order 6) instead of MUMPS's automatic choice (AMF on small systems,
+# METIS from ~150 intervals): QAMD's factor grows linearly with the intervals (P2: x8.06 from
+# 50 to 400, METIS x11.6), and an iteration of P3 on 800 intervals costs 0.60 s instead of 1.98
+# (the per-iteration table); the same iterations to the same J on the first grids
+LINEAR_SOLVER = {"ipopt.mumps_permuting_scaling": 0, "ipopt.mumps_scaling": 0,
+                 "ipopt.mumps_pivot_order": 6}
 
 
 def conserved_components(problem: PlanningProblem) -> list[tuple[int, int]]:
@@ -411,7 +413,8 @@ class CollocationNLP:
 
     def _ipopt_options(self, ipopt: dict[str, Any], quiet: bool) -> dict[str, Any]:
         """IPOPT with the adaptive barrier, started at the warm start as given (pushed 1e-6, not
-        1e-2, into the bounds), MUMPS without its own scaling (``LINEAR_SOLVER``): the
+        1e-2, into the bounds), MUMPS without its own scaling and ordered by QAMD
+        (``LINEAR_SOLVER``): the
         ablation table of `planner bench solve` shows what each buys; a case may override any.
         Without a guess (warm start "none") IPOPT's default start is used (``WARM_START``
         dropped)."""

@@ -11,15 +11,18 @@ from planner.bench.solve import ablation, markdown
 def test_ablation_solves_each_variant_that_applies():
     flexible = ablation(PROBLEMS / "flexible_base/flexible_2r.yaml")
     assert set(flexible["variants"]) == {"default", "monotone barrier", "IPOPT's own start",
-                                         "MUMPS's scaling", "fatrop backend"}
+                                         "MUMPS's scaling", "MUMPS's ordering", "fatrop backend"}
     entry = ablation(PROBLEMS / "free_floating/planar_3r_reactionless.yaml")
     variants = entry["variants"]
     assert set(variants) == {"default", "velocity defects", "monotone barrier", "IPOPT's own start",
-                             "MUMPS's scaling", "fatrop backend"}
+                             "MUMPS's scaling", "MUMPS's ordering", "fatrop backend"}
     assert all(v["status"] == "optimal" for v in variants.values())
     scaled = variants["MUMPS's scaling"]  # the same iterates, another linear-solver scaling
     assert scaled["iterations"] == variants["default"]["iterations"]
     assert scaled["objective"] == pytest.approx(variants["default"]["objective"], rel=1e-9)
+    ordered = variants["MUMPS's ordering"]  # the same iterates, another pivot order
+    assert ordered["iterations"] == variants["default"]["iterations"]
+    assert ordered["objective"] == pytest.approx(variants["default"]["objective"], rel=1e-9)
     fatrop = variants["fatrop backend"]  # the same optimum through the other solver
     assert fatrop["objective"] == pytest.approx(variants["default"]["objective"], rel=1e-6)
     free = ablation(PROBLEMS / "flexible_base/flexible_2r_free_time.yaml")["variants"]
