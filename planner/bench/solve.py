@@ -532,6 +532,11 @@ def _sweep_section(results: dict) -> list[str]:
     return lines
 
 
+# "linear in N": the cost per interval never rises above this times its least on the smaller
+# grids (a fixed cost per iteration makes it fall with N, a superlinear factorization rise)
+LINEAR_RISE = 1.5
+
+
 def _profile_section(results: dict) -> list[str]:
     profiles = results.get("profiles")
     if not profiles:
@@ -568,9 +573,14 @@ def _profile_section(results: dict) -> list[str]:
                 a, b = grids[0], grids[-1]
                 growth = b["ms"]["total"] / a["ms"]["total"]
                 sets = "".join(f" --set {o}" for o in p["overrides"])
+                per = [g["ms"]["total"] / g["intervals"] for g in grids]
+                rise = max(c / min(per[:i + 1]) for i, c in enumerate(per))
+                verdict = "met" if rise <= LINEAR_RISE else "**missed**"
                 lines.append(f"- {label} (`{p['case']}`{sets}), {backend}: x{growth:.1f} per "
                              f"iteration for x{b['intervals'] / a['intervals']:.0f} intervals "
-                             f"({a['intervals']} -> {b['intervals']}).")
+                             f"({a['intervals']} -> {b['intervals']}); per interval "
+                             f"{min(per):.2f} .. {max(per):.2f} ms, rising at most x{rise:.2f} "
+                             f"as N grows (linear in N: at most x{LINEAR_RISE}): {verdict}.")
     return lines
 
 

@@ -55,3 +55,26 @@ def test_the_per_iteration_profile_splits_each_backends_time():
                                                   "grids": grids}}})
     assert any(line.startswith("| P2 | ipopt | 25 |") for line in lines)
     assert any(line.startswith("| P2 | fatrop | 25 |") for line in lines)
+
+
+def test_the_profile_judges_linearity_by_the_cost_per_interval():
+    """Linear in N = the cost per interval never rises above ``LINEAR_RISE`` times its least
+    on the smaller grids: an affine cost (falling per interval) passes, a quadratic one does
+    not."""
+    from planner.bench.solve import _profile_section
+
+    def grid(N, total):
+        return {"backend": "ipopt", "intervals": N, "variables": 1, "constraints": 1,
+                "iterations": 10, "ms": {"total": total, "factorization": 0.0,
+                                         "back-solves": 0.0, "analysis": 0.0, "callbacks": 0.0,
+                                         "rest": total}}
+
+    Ns = (25, 50, 100, 200, 400, 800)
+    affine = [grid(N, 0.1 * N + 5.0) for N in Ns]  # per interval 0.30 .. 0.11: falls
+    quadratic = [grid(N, 1e-3 * N * N) for N in Ns]  # per interval rises x32
+    lines = _profile_section({"profiles": {
+        "A": {"case": "a.yaml", "overrides": [], "grids": affine},
+        "Q": {"case": "q.yaml", "overrides": [], "grids": quadratic}}})
+    verdicts = {line.split(" ")[1]: line.rsplit(": ", 1)[1] for line in lines
+                if line.startswith("- ")}
+    assert verdicts == {"A": "met.", "Q": "**missed**."}
