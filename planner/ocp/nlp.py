@@ -49,10 +49,10 @@ WARM_START = {"ipopt.warm_start_init_point": "yes", "ipopt.warm_start_bound_push
 # MUMPS without its own scaling of the KKT system (IPOPT's defaults: the MC64 permuting
 # scaling 7 and the scaling 77, recomputed at every factorization; IPOPT scales the NLP itself),
 # ordered by QAMD (pivot order 6) instead of MUMPS's automatic choice (AMF on small systems,
-# METIS from ~150 intervals): QAMD's factor grows linearly with the intervals (P2: x8.06 from
-# 50 to 400, METIS x11.6; tests/ocp/test_nlp.py), and an iteration of P3 on 800 intervals costs
-# 0.52 s instead of 1.65 (the per-iteration tables of two runs); the same iterations to the same
-# J on the first grids, ur10_mast's 100 -> 72
+# METIS on larger ones: from 100 intervals on P3, 400 on P2): QAMD's factor grows linearly
+# with the intervals (P2: x8.06 from 50 to 400, METIS x11.6; tests/ocp/test_nlp.py), and an
+# iteration of P3 on 800 intervals costs 0.52 s instead of 1.65 (the per-iteration tables of
+# two runs); the same iterations to the same J on the first grids, ur10_mast's 100 -> 72
 LINEAR_SOLVER = {"ipopt.mumps_permuting_scaling": 0, "ipopt.mumps_scaling": 0,
                  "ipopt.mumps_pivot_order": 6}
 
