@@ -69,15 +69,14 @@ def _solver_blas() -> ctypes.CDLL | None:
     """The OpenBLAS that CasADi's MUMPS (IPOPT's linear solver) calls, where it can be told its
     thread count; None elsewhere. The wheel ships three copies of it (.so, .so.0, .so.0.3,
     not links): the one IPOPT links is .so.0; loading another would start another library."""
-    for path in Path(ca.__file__).parent.glob("libcasadi-tp-openblas.so.0"):
-        try:
-            library = ctypes.CDLL(str(path))
-            library.openblas_get_num_threads.restype = ctypes.c_int
-            library.openblas_set_num_threads.argtypes = [ctypes.c_int]
-            return library
-        except (OSError, AttributeError):
-            return None
-    return None
+    path = Path(ca.__file__).parent / "libcasadi-tp-openblas.so.0"
+    try:
+        library = ctypes.CDLL(str(path))
+        library.openblas_get_num_threads.restype = ctypes.c_int
+        library.openblas_set_num_threads.argtypes = [ctypes.c_int]
+    except (OSError, AttributeError):  # not there, or not an OpenBLAS
+        return None
+    return library
 
 
 @contextmanager

@@ -415,10 +415,9 @@ class CollocationNLP:
     def _ipopt_options(self, ipopt: dict[str, Any], quiet: bool) -> dict[str, Any]:
         """IPOPT with the adaptive barrier, started at the warm start as given (pushed 1e-6, not
         1e-2, into the bounds), MUMPS without its own scaling and ordered by QAMD
-        (``LINEAR_SOLVER``): the
-        ablation table of `planner bench solve` shows what each buys; a case may override any.
-        Without a guess (warm start "none") IPOPT's default start is used (``WARM_START``
-        dropped)."""
+        (``LINEAR_SOLVER``): the ablation table of `planner bench solve` shows what each buys;
+        a case may override any. Without a guess (warm start "none") IPOPT's default start is
+        used (``WARM_START`` dropped)."""
         options = {"ipopt.tol": 1e-8, "ipopt.max_iter": 1000, "ipopt.mu_strategy": "adaptive",
                    **WARM_START, **LINEAR_SOLVER, "ipopt.print_level": 0 if quiet else 5,
                    "ipopt.sb": "yes",
