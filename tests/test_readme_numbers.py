@@ -96,6 +96,16 @@ def test_the_peer_table_numbers_are_those_of_peers_md():
         assert any(numbers <= _numbers(match) for match in matches), row
 
 
+def test_the_hpipm_numbers_are_those_of_hpipm_md():
+    """The Limits bullet's HPIPM sentence (``planner bench hpipm``)."""
+    start = README.index("HPIPM (inside an SQP) is not built")
+    sentence = README[start:README.index("per iteration.", start)]
+    numbers = _numbers(sentence)
+    assert len(numbers) >= 4
+    assert numbers <= _numbers((RESULTS / "HPIPM.md").read_text()), \
+        numbers - _numbers((RESULTS / "HPIPM.md").read_text())
+
+
 @pytest.mark.parametrize("label, case", [("P1", "problems/benchmarks/p1_planar_3r.yaml"),
                                          ("P2", "problems/benchmarks/p2_flexible_2r.yaml")])
 def test_p1_and_p2_solve_as_results_recorded(label, case):

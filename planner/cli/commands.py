@@ -438,6 +438,10 @@ def bench(args) -> int:
         if cases < 4:
             raise InputError("must be at least 4", field="--cases")
         run(out_dir=args.out, cases=cases)
+    elif args.what == "hpipm":
+        from planner.bench.hpipm import run
+
+        run(out_dir=args.out)
     else:
         raise InputError(f"unknown benchmark '{args.what}'", field="bench")
     return EXIT_OK

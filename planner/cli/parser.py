@@ -226,7 +226,7 @@ def _sweep(sub) -> None:
 
 def _bench(sub) -> None:
     bench = sub.add_parser("bench", help="benchmarks; results go to results/")
-    bench.add_argument("what", choices=["dynamics", "solve", "peers", "fuzz", "sweep"])
+    bench.add_argument("what", choices=["dynamics", "solve", "peers", "fuzz", "sweep", "hpipm"])
     bench.add_argument("--quick", action="store_true",
                        help="solve: a few cases, one repeat, a short grid sweep; peers: one "
                             "repeat")
