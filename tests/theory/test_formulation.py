@@ -342,15 +342,19 @@ def test_compensation_cancels_end_point_error_when_range_condition_holds():
 
 def test_product_index_is_a_determinant_and_infinite_at_a_rank_drop(rng):
     """I(A) = det(A A^T)^(-1/2) over the smaller dimension of A (Cauchy-Binet's minors too);
-    a rank-deficient A (rank 2 of 3, its third singular value rounding noise ~1e-17 of the
-    largest) is infinite, as for its null space and pseudo-inverse, not 1 / noise."""
+    a numerically rank-deficient A (rank 2 of 3, its third singular value 1e-12 of the largest:
+    below the rank tolerance, not zero) is infinite, as for its null space and pseudo-inverse,
+    not 1 / that value. (A product of 3x2 and 2x3 factors once gave rounding noise there; a
+    newer LAPACK returns an exact 0, so the small value is planted.)"""
     wide = rng.normal(size=(2, 5))
     expected = 1 / np.sqrt(np.linalg.det(wide @ wide.T))
     assert fm.product_index(wide) == pytest.approx(expected, rel=1e-12)
     assert fm.product_index(wide.T) == pytest.approx(expected, rel=1e-12)
     assert fm.product_index(wide) == pytest.approx(1 / minor_volume(wide), rel=1e-12)
     assert fm.product_index(np.zeros((2, 3))) == float("inf")
-    deficient = rng.normal(size=(3, 2)) @ rng.normal(size=(2, 3))
+    U, _ = np.linalg.qr(rng.normal(size=(3, 3)))
+    V, _ = np.linalg.qr(rng.normal(size=(3, 3)))
+    deficient = U @ np.diag([2.0, 0.8, 2e-12]) @ V.T
     s = np.linalg.svd(deficient, compute_uv=False)
     assert 0 < s[-1] < fm.RANK_RTOL * s[0]  # not an exact zero: what used to give ~1e16
     assert fm.product_index(deficient) == float("inf")
