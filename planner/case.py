@@ -508,6 +508,13 @@ class SolverSpec(Strict):
     backend: Literal["ipopt", "fatrop"] = "ipopt"
     fatrop: dict[str, Any] = Field(default_factory=dict)
 
+    @field_validator("compile", mode="before")
+    @classmethod
+    def _compile_choice(cls, value: Any) -> Any:
+        if value is not True and value is not False and value != "auto":
+            raise FieldError(f"must be true, false or auto, not {value!r}")
+        return value
+
     @field_validator("ipopt", "fatrop")
     @classmethod
     def _finite_options(cls, value: dict[str, Any]) -> dict[str, Any]:
@@ -545,6 +552,17 @@ class Case(Strict):
     warm_start: WarmStart = Field(default_factory=WarmStart)
     solver: SolverSpec = Field(default_factory=SolverSpec)
     source: Path | None = Field(None, exclude=True)  # the file it came from, if any
+
+    @field_validator("name")
+    @classmethod
+    def _plain_name(cls, value: str | None) -> str | None:
+        """The name is the default output folder's (``results/<name>/``): one folder, not a
+        path."""
+        if value is not None and (not value.strip() or value in (".", "..")
+                                  or any(c in value for c in "/\\\0")):
+            raise FieldError("must be a plain name (no '/', '\\', not '.' or '..'): it names "
+                             "the output folder results/<name>/")
+        return value
 
     @field_validator("warm_start", mode="before")
     @classmethod
@@ -653,6 +671,9 @@ def case_from_dict(data: Any, source: Path | None = None) -> Case:
     if not isinstance(data, dict):
         raise InputError("a case file must be a mapping (key: value) at the top level",
                          file=label)
+    if {"case", "status", "transcription", "t"} <= data.keys():  # planner solve's output
+        raise InputError("a plan's solution.json, not a case file (planner simulate and "
+                         "planner animate read plans)", file=label)
     try:
         case = Case.model_validate({**data, "source": source})
     except ValidationError as error:
@@ -664,7 +685,26 @@ def case_from_dict(data: Any, source: Path | None = None) -> Case:
 
 
 class _Loader(yaml.SafeLoader):
-    """YAML 1.1 reads ``1e-3`` (no dot) as a string; a case file means a number."""
+    """YAML 1.1 reads ``1e-3`` (no dot) as a string; a case file means a number. A key given
+    twice in one mapping is an error (PyYAML keeps the last one silently)."""
+
+    def construct_mapping(self, node: yaml.MappingNode, deep: bool = False) -> dict:
+        if isinstance(node, yaml.MappingNode):
+            seen: dict[Any, int] = {}
+            for key_node, _ in node.value:
+                if key_node.tag == "tag:yaml.org,2002:merge":  # <<: a merge, not a key
+                    continue
+                key = self.construct_object(key_node, deep=True)
+                try:
+                    first = seen.get(key)
+                except TypeError:  # an unhashable key: PyYAML's own error follows
+                    continue
+                if first is not None:
+                    raise yaml.constructor.ConstructorError(
+                        None, None, f"the key {key!r} is given twice (first at line {first})",
+                        key_node.start_mark)
+                seen[key] = key_node.start_mark.line + 1
+        return super().construct_mapping(node, deep=deep)
 
     def construct_object(self, node: yaml.Node, deep: bool = False) -> Any:
         """PyYAML's constructors raise ValueError or KeyError where a scalar does not fit its
@@ -729,7 +769,8 @@ def load_case(path: str | Path, overrides: list[str] | None = None,
 def read_case_data(path: Path, what: str = "case file") -> Any:
     """A case file's (or another planner YAML file's) data, not validated yet."""
     if not is_file(path, file=str(path)):
-        raise InputError(f"{what} not found", file=str(path))
+        raise InputError(f"a folder, not a {what}" if path.is_dir() else f"{what} not found",
+                         file=str(path))
     try:
         text = path.read_text(encoding="utf-8")
     except UnicodeDecodeError as error:
@@ -809,7 +850,10 @@ def set_path(data: dict, key: str, value: Any, *, file: str | None, field: str,
                                  field=field)
             child = node[part] = {}
         if not isinstance(child, (dict, list)):
-            raise InputError(f"'{part}' is not a section" if isinstance(node, dict) else
+            whole = ".".join(parts[:depth + 1])
+            raise InputError(f"'{whole}' is a single value ({child!r}) in this case, not a "
+                             f"section or a list: set it whole (--set {whole}=...)"
+                             if isinstance(node, dict) else
                              f"'{where}.{part}' is a value, not a list", file=file, field=field)
         node = child
 

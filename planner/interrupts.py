@@ -81,9 +81,11 @@ def check() -> None:
 
 # -- the interrupt ------------------------------------------------------------------------------
 
-def run(work: Callable[[], T], label: str) -> T:
+def run(work: Callable[[], T], label: str, *, restore: bool = True) -> T:
     """``work()`` in a worker thread, SIGINT and SIGTERM handled meanwhile (see the module's
-    docstring); its result, or its exception re-raised. Outside the main thread: ``work()``."""
+    docstring); its result, or its exception re-raised. Outside the main thread: ``work()``.
+    ``restore=False`` (the command line, whose process ends with the work): a signal after the
+    work still ends the process with one line, instead of the handlers found before."""
     if threading.current_thread() is not threading.main_thread():
         with activity(label):
             return work()
@@ -105,7 +107,8 @@ def run(work: Callable[[], T], label: str) -> T:
             worker.join(POLL_S)
     finally:
         for signum, handler in previous.items():
-            signal.signal(signum, signal.SIG_DFL if handler is None else handler)
+            signal.signal(signum, (signal.SIG_DFL if handler is None else handler) if restore
+                          else _on_late_signal)
     if "error" in outcome:
         raise outcome["error"]
     return outcome["value"]
@@ -130,6 +133,13 @@ def _on_signal(signum: int, frame: Any) -> None:
         _remove(path)
     os.write(2, f"planner: interrupted by {signal.Signals(signum).name} while {what}\n"
              .encode())
+    os._exit(EXIT_CODES.get(signum, 128 + signum))
+
+
+def _on_late_signal(signum: int, frame: Any) -> None:
+    """A signal once the work has ended (its outputs complete), as the process exits."""
+    os.write(2, f"planner: interrupted by {signal.Signals(signum).name} while exiting (the "
+             "command had finished)\n".encode())
     os._exit(EXIT_CODES.get(signum, 128 + signum))
 
 

@@ -5,9 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import yaml
-from support import MODELS
+from support import MODELS, PROBLEMS
 
-from planner.case import as_matrix, case_from_dict, load_case, resolve_coordinates
+from planner.case import as_matrix, case_from_dict, load_case, parse_yaml, resolve_coordinates
 from planner.errors import InputError
 from planner.model.urdf import build_system
 
@@ -82,6 +82,9 @@ BAD_CASES = [
      "transcription.method", "hermite-simpson"),
     ({"model": {"urdf": FLEX}, "warm_start": "magic"}, "warm_start.kind", "reactionless"),
     ({"model": {"urdf": str(MODELS / "missing.urdf")}}, "model.urdf", "not found"),
+    ({"name": "../../elsewhere", "model": {"urdf": FLEX}}, "name", "plain name"),
+    ({"name": "a/b", "model": {"urdf": FLEX}}, "name", "plain name"),
+    ({"name": "..", "model": {"urdf": FLEX}}, "name", "plain name"),
 ]
 
 
@@ -111,6 +114,28 @@ def test_unparsable_urdf_and_yaml(tmp_path):
     assert "not valid YAML at line 1" in error.message
     error = _error(tmp_path, "- just\n- a list\n")
     assert "mapping" in error.message
+
+
+def test_a_key_given_twice_is_refused(tmp_path):
+    """PyYAML keeps the last of two equal keys silently; a case file's reader refuses them,
+    in block and flow style, and names the line; merges (<<) stay allowed."""
+    error = _error(tmp_path, f"model: {{urdf: {FLEX}}}\ntask:\n  duration: 3.0\n"
+                   "  duration: 2.0\n")
+    assert "line 4" in error.message and "'duration' is given twice (first at line 3)" in \
+        error.message
+    error = _error(tmp_path, f"model: {{urdf: {FLEX}, urdf: {FLEX}}}\n")
+    assert "'urdf' is given twice" in error.message
+    merged = _write(tmp_path, f"base: &b {{urdf: {FLEX}}}\nmodel:\n  <<: *b\n", "merge.yaml")
+    assert parse_yaml(merged.read_text())["model"]["urdf"] == FLEX
+
+
+def test_setting_inside_a_single_value_says_so(tmp_path):
+    """--set limits.torque.joint2 where the case holds one torque limit for every joint."""
+    with pytest.raises(InputError) as info:
+        load_case(PROBLEMS / "flexible_base/flexible_2r.yaml", ["limits.torque.joint2=3"])
+    assert info.value.field == "--set limits.torque.joint2"
+    assert "'limits.torque' is a single value (5.0)" in info.value.message
+    assert "--set limits.torque=" in info.value.message
 
 
 def test_urdf_path_is_relative_to_the_case_file(tmp_path):

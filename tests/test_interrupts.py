@@ -84,3 +84,27 @@ def test_the_worker_returns_and_raises():
     thread.start()
     thread.join()
     assert result == [7]
+
+
+LATE = """
+import os, signal, sys, time
+from planner import interrupts
+interrupts.run(lambda: None, "the work", restore={restore})
+os.kill(os.getpid(), signal.SIGINT)
+time.sleep(5)
+print("ran on")
+"""
+
+
+def test_a_signal_after_the_work_is_still_one_line():
+    """The command line keeps its handlers to the exit (``restore=False``): a SIGINT after
+    the work ends the process at once, 130 and one line; with the handlers restored (a caller
+    in Python), Python's own KeyboardInterrupt comes back."""
+    late = subprocess.run([sys.executable, "-c", LATE.format(restore=False)],
+                          capture_output=True, text=True, timeout=60)
+    assert late.returncode == 130 and late.stdout == ""
+    assert late.stderr.strip() == ("planner: interrupted by SIGINT while exiting (the command "
+                                   "had finished)")
+    restored = subprocess.run([sys.executable, "-c", LATE.format(restore=True)],
+                              capture_output=True, text=True, timeout=60)
+    assert "KeyboardInterrupt" in restored.stderr

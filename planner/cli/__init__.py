@@ -2,11 +2,13 @@
 
 Exit codes: 0 success, 2 bad input (one line naming the file and the field), 3 a solve that did
 not produce a verified plan, 1 a bug (with its traceback); 130 (SIGINT) and 143 (SIGTERM)
-interrupted, with one line and no traceback (``planner.interrupts``).
+interrupted, with one line and no traceback (``planner.interrupts``); 141 when the reader of
+its output went away (``planner robots | head -1``: SIGPIPE's code, nothing printed).
 """
 
 from __future__ import annotations
 
+import os
 import sys
 import warnings
 from collections.abc import Sequence
@@ -15,6 +17,8 @@ from planner import codegen, interrupts
 from planner.cli.commands import parse_coordinates, parse_gain
 from planner.cli.parser import build_parser, join_vector_options
 from planner.errors import EXIT_BAD_INPUT, PlannerError, PlannerWarning
+
+EXIT_BROKEN_PIPE = 128 + 13  # as a process killed by SIGPIPE
 
 __all__ = ["build_parser", "join_vector_options", "main", "parse_coordinates", "parse_gain"]
 
@@ -28,10 +32,16 @@ def main(argv: Sequence[str] | None = None) -> int:
     with warnings.catch_warnings():
         warnings.showwarning = _show_warning
         try:  # in a worker thread: SIGINT and SIGTERM end it at once, exit 130 or 143
-            return interrupts.run(lambda: _held(args), f"running {args.command}")
+            # the process's entry point (no argv) keeps one-line handlers to its exit; a
+            # caller in Python (tests, the fuzz bench) gets its own handlers back
+            return interrupts.run(lambda: _held(args), f"running {args.command}",
+                                  restore=argv is not None)
         except PlannerError as error:
             print(f"planner: error: {error}", file=sys.stderr)
             return error.exit_code
+        except BrokenPipeError:  # the pipe's reader has closed it: no one to tell
+            os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())  # exit's flush
+            return EXIT_BROKEN_PIPE
 
 
 def _held(args) -> int:

@@ -4,12 +4,14 @@ appears complete or not at all."""
 
 from __future__ import annotations
 
+import os
 import sys
+import tempfile
 from pathlib import Path
 
 import numpy as np
 
-from planner.errors import EXIT_OK, EXIT_UNVERIFIED, InputError
+from planner.errors import EXIT_BAD_INPUT, EXIT_OK, EXIT_UNVERIFIED, InputError
 from planner.interrupts import staged_directory
 
 
@@ -61,6 +63,25 @@ def parse_gain(text: str, m: int):
     raise InputError(f"needs a scalar, {m} values or a {m} x {m} matrix", field="--gain")
 
 
+def output_folder(out: Path, field: str = "--out") -> Path:
+    """``out``, the folder a verb will write, checked before its work: an existing file there,
+    or a place no folder can be made in, is bad input now, not an error after the solve."""
+    try:
+        if out.exists() and not out.is_dir():
+            raise InputError(f"{out} is a file, not a folder", field=field)
+        parent = next(p for p in (out.absolute(), *out.absolute().parents) if p.exists())
+    except OSError as error:
+        raise InputError(f"{out} cannot be looked up ({error.strerror})", field=field) from None
+    if not parent.is_dir():
+        raise InputError(f"{out} cannot be made: {parent} is a file", field=field)
+    try:  # the one sure test: make a folder there
+        os.rmdir(tempfile.mkdtemp(prefix=".planner-probe-", dir=parent))
+    except OSError as error:
+        raise InputError(f"{out} cannot be made in {parent} ({error.strerror})",
+                         field=field) from None
+    return out
+
+
 def _nonnegative(value: float, option: str) -> None:
     if value < 0:
         raise InputError("must be >= 0", field=option)
@@ -71,15 +92,21 @@ def validate(args) -> int:
     from planner.model.urdf import build_system
     from planner.ocp.problem import build_problem
 
-    for path in args.cases:
-        case = load_case(path)
-        system = build_system(case)
-        plannable = case.task is not None and case.task.goal is not None
-        if plannable:  # the plan's part of the case, resolved as solve would
-            build_problem(case, system)
+    failed = 0
+    for path in args.cases:  # every file, each bad one a line: exit 2 if any is bad
+        try:
+            case = load_case(path)
+            system = build_system(case)
+            plannable = case.task is not None and case.task.goal is not None
+            if plannable:  # the plan's part of the case, resolved as solve would
+                build_problem(case, system)
+        except InputError as error:
+            print(f"planner: error: {error}", file=sys.stderr, flush=True)
+            failed += 1
+            continue
         print(f"{path}: ok ({system.name}: {system.m} passive, {system.n} active coordinates"
-              + ("" if plannable else "; no task.goal: analysis only") + ")")
-    return EXIT_OK
+              + ("" if plannable else "; no task.goal: analysis only") + ")", flush=True)
+    return EXIT_BAD_INPUT if failed else EXIT_OK
 
 
 def robots(args) -> int:
@@ -181,8 +208,8 @@ def solve(args) -> int:
     if args.dt is not None and args.dt <= 0:
         raise InputError("must be positive", field="--dt")
     _nonnegative(args.extra, "--extra")
+    out = output_folder(Path(args.out) if args.out else Path("results") / case.name)
     plan = solve_case(case, refine=args.refine, quiet=args.quiet, extra=args.extra)
-    out = Path(args.out) if args.out else Path("results") / case.name
     with staged_directory(out) as stage:  # a new folder appears complete or not at all
         write_solution(plan, stage.path, dt=args.dt)
         if not args.no_plots:
@@ -198,6 +225,7 @@ def simulate(args) -> int:
     _nonnegative(args.extra, "--extra")
     path = Path(args.solution)
     plan = read_plan(path, args.set)
+    output_folder(Path(args.out) if args.out else path.parent)
     if args.controller:
         return _control(args, plan, path)
     report = replay_report(plan, path, args.extra, torque_driven=args.torque_driven)
@@ -278,8 +306,8 @@ def compare(args) -> int:
 
     case = load_case(args.case, args.set, coordinate_names)
     _nonnegative(args.extra, "--extra")
+    out = output_folder(Path(args.out) if args.out else Path("results") / case.name)
     comparison = compare_case(case, quiet=args.quiet, extra=args.extra)
-    out = Path(args.out) if args.out else Path("results") / case.name
     with staged_directory(out) as stage:
         paths = write(comparison, stage.path, plots=not args.no_plots)
         if args.animate:
@@ -362,6 +390,7 @@ def coupling_map(args) -> int:
     if args.grid < 2:
         raise InputError("must be at least 2", field="--grid")
     _workers(args)
+    out = output_folder(Path(args.out) if args.out else Path("results") / case.name)
     q0, p0 = case.default_active_start(system), np.zeros(system.m)
     if args.workers is not None or args.scheduler:
         from planner.sweep.maps import distributed_maps
@@ -370,7 +399,6 @@ def coupling_map(args) -> int:
                                 workers=args.workers, scheduler=args.scheduler)
     else:
         maps = coupling_maps(system, q0, p0, tuple(args.joints), grid=args.grid)
-    out = Path(args.out) if args.out else Path("results") / case.name
     units = system.units()
     with staged_directory(out) as stage:
         maps.save(stage.path / "maps.npz")
@@ -393,7 +421,8 @@ def sweep(args) -> int:
 
     _workers(args)
     definition = load_sweep(args.sweep, coordinate_names)
-    out = Path(args.out) if args.out else Path("results") / "sweeps" / Path(args.sweep).stem
+    out = output_folder(Path(args.out) if args.out else
+                        Path("results") / "sweeps" / Path(args.sweep).stem)
     table = run_sweep(definition, Options(out=out, workers=args.workers,
                                           scheduler=args.scheduler, resume=args.resume,
                                           quiet=args.quiet, keep_plans=args.keep_plans,

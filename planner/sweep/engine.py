@@ -195,14 +195,16 @@ def submit(client, jobs: list[Job], setup: Setup, chains: int | None, total: int
 
 
 class Progress:
-    """Cases done, failed, rate and ETA on stderr: rewritten in place on a terminal, a line
-    every ``EVERY_S`` otherwise."""
+    """Cases done, those of this run not verified (of them failed: an error or a failed
+    solve; the others unverified or infeasible), rate and ETA on stderr: rewritten in place on
+    a terminal, a line every ``EVERY_S`` otherwise."""
 
     EVERY_S = 10.0
     TERMINAL_S = 0.25
 
     def __init__(self, total: int, done: int, failed: int, enabled: bool) -> None:
         self.total, self.done, self.failed = total, done, failed
+        self.unverified = failed
         self.enabled = enabled
         self.terminal = enabled and sys.stderr.isatty()
         self.start = time.perf_counter()
@@ -213,6 +215,7 @@ class Progress:
         self.done += 1
         self.new += 1
         self.failed += row.get("status") in ("error", "failed")
+        self.unverified += row.get("status") not in ("optimal", "acceptable")
         now = time.perf_counter()
         if self.enabled and now - self.shown >= (self.TERMINAL_S if self.terminal
                                                  else self.EVERY_S):
@@ -223,8 +226,8 @@ class Progress:
         rate = self.new / elapsed
         left = self.total - self.done
         eta = f"{left / rate:.0f} s" if rate > 0 else "?"
-        return (f"sweep: {self.done}/{self.total} cases, {self.failed} failed, "
-                f"{rate:.2f} cases/s, ETA {eta}")
+        return (f"sweep: {self.done}/{self.total} cases, {self.unverified} not verified "
+                f"({self.failed} failed), {rate:.2f} cases/s, ETA {eta}")
 
     def show(self, now: float) -> None:
         self.shown = now

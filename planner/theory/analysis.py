@@ -140,14 +140,15 @@ def _fmt_matrix(name: str, A: np.ndarray, rows: list[str] | None = None,
         lines.append(" " * (width + 2) + " ".join(f"{c[-11:]:>11}" for c in cols))
     for i, row in enumerate(A):
         label = f"{rows[i]:<{width}}  " if rows else "  "
-        lines.append(label + " ".join(f"{x:>11.5g}" for x in row))
+        lines.append(label + " ".join(f"{x + 0.0:>11.5g}" for x in row))  # + 0.0: no "-0"
     return "\n".join(lines)
 
 
 def _fmt_vector(name: str, v: np.ndarray, labels: list[str] | None = None) -> str:
     if labels:
-        return f"{name}: " + ", ".join(f"{k} = {x:.6g}" for k, x in zip(labels, v, strict=True))
-    return f"{name}: [" + ", ".join(f"{x:.6g}" for x in v) + "]"
+        return f"{name}: " + ", ".join(f"{k} = {x + 0.0:.6g}"
+                                       for k, x in zip(labels, v, strict=True))
+    return f"{name}: [" + ", ".join(f"{x + 0.0:.6g}" for x in v) + "]"
 
 
 def render_text(analysis: Analysis) -> str:

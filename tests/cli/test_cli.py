@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import json
+import os
+import re
 import subprocess
 import sys
 
@@ -85,3 +87,52 @@ def test_text_report_runs_as_a_command():
     result = run("analyze", PLANAR, "--q=0.3,-0.2,0.1")
     assert result.returncode == 0, result.stderr
     assert "generalized Jacobian" in result.stdout
+
+
+def test_validate_reports_every_bad_file(tmp_path, capsys):
+    """One line per bad file, every file checked, exit 2 if any is bad."""
+    negative = tmp_path / "negative.yaml"
+    negative.write_text((PROBLEMS / "flexible_base/flexible_2r.yaml").read_text()
+                        .replace("duration:", "duration: -1.0\n  old_duration:"))
+    missing = tmp_path / "missing.yaml"
+    assert main(["validate", str(missing), PLANAR, str(negative)]) == 2
+    captured = capsys.readouterr()
+    assert f"{PLANAR}: ok" in captured.out
+    errors = captured.err.strip().splitlines()
+    assert len(errors) == 2 and str(missing) in errors[0] and str(negative) in errors[1]
+
+
+def test_an_output_folder_that_cannot_be_is_bad_input_before_the_work(tmp_path, capsys):
+    """--out naming a file (or a place under one) is exit 2 naming --out, and nothing is
+    solved first (the phase log shows no solve)."""
+    a_file = tmp_path / "a_file"
+    a_file.write_text("")
+    flexible = str(PROBLEMS / "flexible_base/flexible_2r.yaml")
+    for out, words in ((a_file, "is a file, not a folder"), (a_file / "sub", "is a file")):
+        result = run("solve", flexible, "--quiet", "--no-plots", "--out", str(out))
+        assert result.returncode == 2, result.stderr
+        assert "--out" in result.stderr and words in result.stderr
+        assert result.stderr.strip().count("\n") == 0 and "IPOPT" not in result.stdout
+    assert main(["map", PLANAR, "--joints", "joint1", "joint2", "--grid", "2",
+                 "--out", str(a_file)]) == 2
+    assert "--out" in capsys.readouterr().err
+
+
+def test_a_reader_that_goes_away_ends_the_command_quietly():
+    """stdout a pipe whose reader has closed it (``planner robots | head -1``): exit 141 as
+    SIGPIPE would, no traceback."""
+    read, write = os.pipe()
+    os.close(read)
+    try:
+        result = subprocess.run([sys.executable, "-m", "planner", "analyze", PLANAR, "--json"],
+                                stdout=write, stderr=subprocess.PIPE, text=True, cwd=ROOT,
+                                timeout=120)
+    finally:
+        os.close(write)
+    assert result.returncode == 141 and result.stderr == ""
+
+
+def test_no_negative_zero_in_the_text_report():
+    result = run("analyze", PLANAR)
+    assert result.returncode == 0, result.stderr
+    assert not re.search(r"(?<![\w.])-0(?![\w.])", result.stdout), result.stdout

@@ -48,8 +48,11 @@ def test_set_indexes_a_list_by_position_or_by_coordinate_name():
                                  "joint2)"),
     ("task.goal.joint1=1", False, "'joint1' is not a position in task.goal (0..1); coordinate "
                                   "names need the system"),
-    ("task.duration.0=1", True, "'duration' is not a section"),
-    ("model.base.stiffness.0=1", True, "'stiffness' is not a section"),
+    ("task.duration.0=1", True, "'task.duration' is a single value (2.0) in this case, not a "
+                                "section or a list: set it whole (--set task.duration=...)"),
+    ("model.base.stiffness.0=1", True, "'model.base.stiffness' is a single value (200.0) in "
+                                       "this case, not a section or a list: set it whole (--set "
+                                       "model.base.stiffness=...)"),
 ])
 def test_a_bad_list_index_names_the_override(assignment, names, message):
     with pytest.raises(InputError) as error:
