@@ -553,17 +553,6 @@ class Case(Strict):
     solver: SolverSpec = Field(default_factory=SolverSpec)
     source: Path | None = Field(None, exclude=True)  # the file it came from, if any
 
-    @field_validator("name")
-    @classmethod
-    def _plain_name(cls, value: str | None) -> str | None:
-        """The name is the default output folder's (``results/<name>/``): one folder, not a
-        path."""
-        if value is not None and (not value.strip() or value in (".", "..")
-                                  or any(c in value for c in "/\\\0")):
-            raise FieldError("must be a plain name (no '/', '\\', not '.' or '..'): it names "
-                             "the output folder results/<name>/")
-        return value
-
     @field_validator("warm_start", mode="before")
     @classmethod
     def _warm_start_kind(cls, value: Any) -> Any:
@@ -688,11 +677,16 @@ class _Loader(yaml.SafeLoader):
     """YAML 1.1 reads ``1e-3`` (no dot) as a string; a case file means a number. A key given
     twice in one mapping is an error (PyYAML keeps the last one silently)."""
 
-    def construct_mapping(self, node: yaml.MappingNode, deep: bool = False) -> dict:
-        if isinstance(node, yaml.MappingNode):
-            seen: dict[Any, int] = {}
+    def flatten_mapping(self, node: yaml.MappingNode) -> None:
+        """Refuse a key given twice among a mapping's own keys, checked once per mapping
+        before PyYAML inlines its merges (``<<``: merged keys that the mapping overrides, and
+        those of a merged mapping that has merges of its own, are not duplicates)."""
+        checked = self.__dict__.setdefault("_checked", set())
+        if id(node) not in checked:
+            checked.add(id(node))
+            seen: dict[Any, yaml.Node] = {}
             for key_node, _ in node.value:
-                if key_node.tag == "tag:yaml.org,2002:merge":  # <<: a merge, not a key
+                if key_node.tag == "tag:yaml.org,2002:merge":
                     continue
                 key = self.construct_object(key_node, deep=True)
                 try:
@@ -701,10 +695,11 @@ class _Loader(yaml.SafeLoader):
                     continue
                 if first is not None:
                     raise yaml.constructor.ConstructorError(
-                        None, None, f"the key {key!r} is given twice (first at line {first})",
+                        None, None, f"the key {key_node.value!r} is given twice (as "
+                        f"{first.value!r} at line {first.start_mark.line + 1})",
                         key_node.start_mark)
-                seen[key] = key_node.start_mark.line + 1
-        return super().construct_mapping(node, deep=deep)
+                seen[key] = key_node
+        super().flatten_mapping(node)
 
     def construct_object(self, node: yaml.Node, deep: bool = False) -> Any:
         """PyYAML's constructors raise ValueError or KeyError where a scalar does not fit its

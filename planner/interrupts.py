@@ -137,7 +137,9 @@ def _on_signal(signum: int, frame: Any) -> None:
 
 
 def _on_late_signal(signum: int, frame: Any) -> None:
-    """A signal once the work has ended (its outputs complete), as the process exits."""
+    """A signal once the work has ended (its files complete), as the process exits: what it
+    printed is flushed first."""
+    _flush()
     os.write(2, f"planner: interrupted by {signal.Signals(signum).name} while exiting (the "
              "command had finished)\n".encode())
     os._exit(EXIT_CODES.get(signum, 128 + signum))

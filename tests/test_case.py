@@ -82,9 +82,6 @@ BAD_CASES = [
      "transcription.method", "hermite-simpson"),
     ({"model": {"urdf": FLEX}, "warm_start": "magic"}, "warm_start.kind", "reactionless"),
     ({"model": {"urdf": str(MODELS / "missing.urdf")}}, "model.urdf", "not found"),
-    ({"name": "../../elsewhere", "model": {"urdf": FLEX}}, "name", "plain name"),
-    ({"name": "a/b", "model": {"urdf": FLEX}}, "name", "plain name"),
-    ({"name": "..", "model": {"urdf": FLEX}}, "name", "plain name"),
 ]
 
 
@@ -118,15 +115,20 @@ def test_unparsable_urdf_and_yaml(tmp_path):
 
 def test_a_key_given_twice_is_refused(tmp_path):
     """PyYAML keeps the last of two equal keys silently; a case file's reader refuses them,
-    in block and flow style, and names the line; merges (<<) stay allowed."""
+    in block and flow style and as YAML reads them (``on`` and ``yes`` are both true), and
+    names the lines; merges (``<<``) stay allowed, chains of them too."""
     error = _error(tmp_path, f"model: {{urdf: {FLEX}}}\ntask:\n  duration: 3.0\n"
                    "  duration: 2.0\n")
-    assert "line 4" in error.message and "'duration' is given twice (first at line 3)" in \
-        error.message
+    assert "line 4" in error.message and \
+        "the key 'duration' is given twice (as 'duration' at line 3)" in error.message
     error = _error(tmp_path, f"model: {{urdf: {FLEX}, urdf: {FLEX}}}\n")
     assert "'urdf' is given twice" in error.message
-    merged = _write(tmp_path, f"base: &b {{urdf: {FLEX}}}\nmodel:\n  <<: *b\n", "merge.yaml")
-    assert parse_yaml(merged.read_text())["model"]["urdf"] == FLEX
+    error = _error(tmp_path, f"model: {{urdf: {FLEX}}}\nx: {{on: 1, yes: 2}}\n")
+    assert "the key 'yes' is given twice (as 'on' at line 2)" in error.message
+    merged = "base: &b {urdf: u}\nmodel:\n  <<: *b\n  urdf: v\n"
+    chain = "d: &d {a: 0, b: 1}\ndefs: {inner: &i {<<: *d, a: 1}}\nm: {<<: *i}\n"
+    for text in (merged, chain):
+        assert parse_yaml(text) == yaml.safe_load(text)
 
 
 def test_setting_inside_a_single_value_says_so(tmp_path):

@@ -3,6 +3,7 @@ are sent to real processes in tests/cli/test_signals.py)."""
 
 from __future__ import annotations
 
+import os
 import subprocess
 import sys
 import threading
@@ -89,7 +90,7 @@ def test_the_worker_returns_and_raises():
 LATE = """
 import os, signal, sys, time
 from planner import interrupts
-interrupts.run(lambda: None, "the work", restore={restore})
+interrupts.run(lambda: print("the work's output"), "the work", restore={restore})
 os.kill(os.getpid(), signal.SIGINT)
 time.sleep(5)
 print("ran on")
@@ -98,11 +99,13 @@ print("ran on")
 
 def test_a_signal_after_the_work_is_still_one_line():
     """The command line keeps its handlers to the exit (``restore=False``): a SIGINT after
-    the work ends the process at once, 130 and one line; with the handlers restored (a caller
-    in Python), Python's own KeyboardInterrupt comes back."""
+    the work ends the process at once, 130 and one line, what the work printed flushed first
+    (stdout a pipe: Python buffers it); with the handlers restored (a caller in Python),
+    Python's own KeyboardInterrupt comes back."""
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONUNBUFFERED"}
     late = subprocess.run([sys.executable, "-c", LATE.format(restore=False)],
-                          capture_output=True, text=True, timeout=60)
-    assert late.returncode == 130 and late.stdout == ""
+                          capture_output=True, text=True, timeout=60, env=env)
+    assert late.returncode == 130 and late.stdout == "the work's output\n"
     assert late.stderr.strip() == ("planner: interrupted by SIGINT while exiting (the command "
                                    "had finished)")
     restored = subprocess.run([sys.executable, "-c", LATE.format(restore=True)],

@@ -2,11 +2,12 @@
 
 The speed issue's third lever is CasADi's ``sqpmethod`` with ``qpsol: hpipm`` (a Riccati-based
 interior-point QP solver; both in CasADi's wheel). Each SQP iteration solves one QP of the NLP,
-so if one such QP costs more than IPOPT's *whole* iteration on the same NLP, no SQP around it is
+so if one such QP costs more than IPOPT's *whole* iteration on the same problem, no SQP around it is
 faster per iteration, whatever its iteration count. This measures that QP: the stage form's
 (``planner.ocp.stage``) at the warm start, the Lagrangian's Hessian at zero multipliers shifted
 to be positive definite (an SQP's first QP; HPIPM needs a convex QP), solved by HPIPM and, as the
-reference, by IPOPT to 1e-12; beside it IPOPT's time per iteration on the same NLP.
+reference, by IPOPT to 1e-12; beside it IPOPT's time per iteration on the same problem and grid
+(the default backend: IPOPT on the collocation NLP, what an SQP backend would replace).
 
 CasADi's HPIPM interface reads controls at stages 0..N-1 only (its control blocks end at N-1),
 and the stage form has controls at stage N (the last knot's torques). So here those are states
@@ -136,7 +137,8 @@ def reference(qp: QP) -> np.ndarray:
 
 
 def ipopt_ms_per_iteration(case_path: Path, intervals: int) -> tuple[float, int]:
-    """IPOPT's whole iteration on the same NLP (its default form), median of ``REPEATS``."""
+    """IPOPT's whole iteration on the same problem and grid (the default backend, on the
+    collocation NLP), median of ``REPEATS``."""
     case = load_case(case_path, [f"transcription.intervals={intervals}"])
     built = Problem(case, ipopt={"max_iter": IPOPT_ITERATIONS})
     built.nlp.settle()
@@ -202,7 +204,8 @@ def markdown(results: dict) -> str:
              "One QP of the stage form at the warm start (an SQP's first), solved by HPIPM "
              f"(infinite bounds as {results['bound']:.0e}; the faster of its modes "
              f"{' and '.join(MODES)} that solves; median of {REPEATS}), against "
-             f"IPOPT's whole iteration on the same NLP (the wall time of its call over its first "
+             "IPOPT's whole iteration on the same problem and grid (the default backend, on the "
+             f"collocation NLP; the wall time of its call over its first "
              f"{IPOPT_ITERATIONS} iterations, set-up included as the QP's is; median of "
              f"{REPEATS}). **error**: HPIPM's step against IPOPT's solution of the same QP to "
              "1e-12 (relative); **error at 1e8**: the same with CasADi's default bound.", "",
@@ -219,12 +222,18 @@ def markdown(results: dict) -> str:
                 f"{g['ms_per_hpipm_iteration']:.2f} | {g['ipopt_ms_per_iteration']:.1f} | "
                 f"x{g['qp_ms'] / g['ipopt_ms_per_iteration']:.1f} | {g['error']:.0e} | "
                 f"{g['error_default_bound']:.0e} |")
-    ratios = [g["qp_ms"] / g["ipopt_ms_per_iteration"]
-              for p in results["problems"].values() for g in p["grids"]]
-    verdict = ("every QP costs more than IPOPT's whole iteration on its NLP, so an SQP "
-               "around HPIPM is not faster per iteration at any of these grids"
-               if min(ratios) > 1 else
-               "some QP costs less than IPOPT's iteration: an SQP backend may pay there")
-    lines += ["", f"- QP / IPOPT iteration: x{min(ratios):.1f} .. x{max(ratios):.1f}: "
-              f"{verdict}.", ""]
+    grids = [g for p in results["problems"].values() for g in p["grids"]]
+    ratios = [g["qp_ms"] / g["ipopt_ms_per_iteration"] for g in grids if g["hpipm_status"] == 0]
+    unsolved = len(grids) - len(ratios)
+    if ratios:
+        verdict = ("every QP costs more than IPOPT's whole iteration on its problem, so an SQP "
+                   "around HPIPM is not faster per iteration at any of these grids"
+                   if min(ratios) > 1 else
+                   "some QP costs less than IPOPT's iteration: an SQP backend may pay there")
+        lines += ["", f"- QP / IPOPT iteration, the solved QPs: x{min(ratios):.1f} .. "
+                  f"x{max(ratios):.1f}: {verdict}."]
+    if unsolved:
+        lines.append(f"- {unsolved} of {len(grids)} QPs unsolved in every mode (their time is "
+                     "no QP's cost).")
+    lines.append("")
     return "\n".join(lines)

@@ -9,6 +9,7 @@ its output went away (``planner robots | head -1``: SIGPIPE's code, nothing prin
 from __future__ import annotations
 
 import os
+import select
 import sys
 import warnings
 from collections.abc import Sequence
@@ -20,10 +21,14 @@ from planner.errors import EXIT_BAD_INPUT, PlannerError, PlannerWarning
 
 EXIT_BROKEN_PIPE = 128 + 13  # as a process killed by SIGPIPE
 
-__all__ = ["build_parser", "join_vector_options", "main", "parse_coordinates", "parse_gain"]
+__all__ = ["build_parser", "entry", "join_vector_options", "main", "parse_coordinates",
+           "parse_gain"]
 
 
-def main(argv: Sequence[str] | None = None) -> int:
+def main(argv: Sequence[str] | None = None, *, restore: bool = True) -> int:
+    """The command line on ``argv`` (default ``sys.argv[1:]``); its exit code. ``restore``:
+    the signal handlers found before come back when the command ends (a caller in Python);
+    the process's entry point (``entry``) keeps one-line handlers to its exit instead."""
     parser = build_parser()
     args = parser.parse_args(join_vector_options(list(sys.argv[1:] if argv is None else argv)))
     if not getattr(args, "run", None):
@@ -32,16 +37,33 @@ def main(argv: Sequence[str] | None = None) -> int:
     with warnings.catch_warnings():
         warnings.showwarning = _show_warning
         try:  # in a worker thread: SIGINT and SIGTERM end it at once, exit 130 or 143
-            # the process's entry point (no argv) keeps one-line handlers to its exit; a
-            # caller in Python (tests, the fuzz bench) gets its own handlers back
-            return interrupts.run(lambda: _held(args), f"running {args.command}",
-                                  restore=argv is not None)
+            code = interrupts.run(lambda: _held(args), f"running {args.command}",
+                                  restore=restore)
+            sys.stdout.flush()  # here, not at the exit: a closed pipe is then caught below
+            return code
         except PlannerError as error:
             print(f"planner: error: {error}", file=sys.stderr)
             return error.exit_code
-        except BrokenPipeError:  # the pipe's reader has closed it: no one to tell
+        except BrokenPipeError:
+            if not _stdout_gone():  # another pipe (a child's, a socket's): a bug
+                raise
             os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())  # exit's flush
             return EXIT_BROKEN_PIPE
+
+
+def entry() -> None:
+    """The ``planner`` command (and ``python -m planner``)."""
+    sys.exit(main(restore=False))
+
+
+def _stdout_gone() -> bool:
+    """Whether standard output is a pipe whose reader has closed it (``| head -1``)."""
+    try:
+        poller = select.poll()
+        poller.register(sys.stdout.fileno(), select.POLLOUT)
+        return any(events & (select.POLLERR | select.POLLHUP) for _, events in poller.poll(0))
+    except (OSError, ValueError, AttributeError):  # no fd, no poll: assume it is the pipe
+        return True
 
 
 def _held(args) -> int:
@@ -64,4 +86,4 @@ def _show_warning(message, category, filename, lineno, file=None, line=None) -> 
 
 
 if __name__ == "__main__":  # pragma: no cover
-    sys.exit(main())
+    entry()

@@ -6,13 +6,12 @@ from __future__ import annotations
 
 import os
 import sys
-import tempfile
 from pathlib import Path
 
 import numpy as np
 
 from planner.errors import EXIT_BAD_INPUT, EXIT_OK, EXIT_UNVERIFIED, InputError
-from planner.interrupts import staged_directory
+from planner.interrupts import staged_directory, temporary_directory
 
 
 def parse_coordinates(text: str | None, names: list[str], option: str,
@@ -63,10 +62,24 @@ def parse_gain(text: str, m: int):
     raise InputError(f"needs a scalar, {m} values or a {m} x {m} matrix", field="--gain")
 
 
+def default_folder(case) -> Path:
+    """``results/<name>/``, the case's name checked to be one folder's (not a path out of
+    ``results/``)."""
+    name = case.name or ""
+    if not name.strip() or name in (".", "..") or any(c in name for c in "/\\\0"):
+        raise InputError(f"'{name}' cannot name the output folder results/<name>/ (one folder's "
+                         "name: no '/', not '.' or '..'); rename it or give --out",
+                         file=str(case.source) if case.source else None, field="name")
+    return Path("results") / name
+
+
 def output_folder(out: Path, field: str = "--out") -> Path:
     """``out``, the folder a verb will write, checked before its work: an existing file there,
-    or a place no folder can be made in, is bad input now, not an error after the solve."""
+    a dangling link, or a place no folder can be made in, is bad input now, not an error
+    after the solve."""
     try:
+        if out.is_symlink() and not out.exists():
+            raise InputError(f"{out} is a link to nothing ({os.readlink(out)})", field=field)
         if out.exists() and not out.is_dir():
             raise InputError(f"{out} is a file, not a folder", field=field)
         parent = next(p for p in (out.absolute(), *out.absolute().parents) if p.exists())
@@ -74,8 +87,9 @@ def output_folder(out: Path, field: str = "--out") -> Path:
         raise InputError(f"{out} cannot be looked up ({error.strerror})", field=field) from None
     if not parent.is_dir():
         raise InputError(f"{out} cannot be made: {parent} is a file", field=field)
-    try:  # the one sure test: make a folder there
-        os.rmdir(tempfile.mkdtemp(prefix=".planner-probe-", dir=parent))
+    try:  # the one sure test: a folder made there (removed, also by an interrupt)
+        with temporary_directory(parent):
+            pass
     except OSError as error:
         raise InputError(f"{out} cannot be made in {parent} ({error.strerror})",
                          field=field) from None
@@ -208,7 +222,7 @@ def solve(args) -> int:
     if args.dt is not None and args.dt <= 0:
         raise InputError("must be positive", field="--dt")
     _nonnegative(args.extra, "--extra")
-    out = output_folder(Path(args.out) if args.out else Path("results") / case.name)
+    out = output_folder(Path(args.out) if args.out else default_folder(case))
     plan = solve_case(case, refine=args.refine, quiet=args.quiet, extra=args.extra)
     with staged_directory(out) as stage:  # a new folder appears complete or not at all
         write_solution(plan, stage.path, dt=args.dt)
@@ -306,7 +320,7 @@ def compare(args) -> int:
 
     case = load_case(args.case, args.set, coordinate_names)
     _nonnegative(args.extra, "--extra")
-    out = output_folder(Path(args.out) if args.out else Path("results") / case.name)
+    out = output_folder(Path(args.out) if args.out else default_folder(case))
     comparison = compare_case(case, quiet=args.quiet, extra=args.extra)
     with staged_directory(out) as stage:
         paths = write(comparison, stage.path, plots=not args.no_plots)
@@ -390,7 +404,7 @@ def coupling_map(args) -> int:
     if args.grid < 2:
         raise InputError("must be at least 2", field="--grid")
     _workers(args)
-    out = output_folder(Path(args.out) if args.out else Path("results") / case.name)
+    out = output_folder(Path(args.out) if args.out else default_folder(case))
     q0, p0 = case.default_active_start(system), np.zeros(system.m)
     if args.workers is not None or args.scheduler:
         from planner.sweep.maps import distributed_maps

@@ -3,6 +3,7 @@ reads, finds the step IPOPT finds on the QP as transcribed (no timing is checked
 
 from __future__ import annotations
 
+import casadi as ca
 import numpy as np
 import pytest
 from support import PROBLEMS
@@ -10,6 +11,7 @@ from support import PROBLEMS
 from planner.bench import hpipm
 from planner.case import load_case
 from planner.ocp.pipeline import Problem
+from planner.ocp.warm_start import initial_guess
 
 
 @pytest.fixture(scope="module")
@@ -54,3 +56,34 @@ def test_the_verdict_follows_the_ratio():
 
     assert "is not faster per iteration" in hpipm.markdown(results(3.0))
     assert "may pay" in hpipm.markdown(results(1.0))
+    unsolved = results(1.0)
+    unsolved["problems"]["P2"]["grids"][0]["hpipm_status"] = 1
+    text = hpipm.markdown(unsolved)
+    assert "may pay" not in text and "1 of 1 QPs unsolved" in text
+
+
+def test_the_qp_is_the_nlps_linearization(qp):
+    """Checked against the NLP's own f and g, not the QP's assembly: along a step d (in the
+    stage order), g(w0 + t d) - g(w0) -> t A d and f(w0 + t d) - f(w0) -> t g'd, and the rows'
+    bounds are lbg - g(w0): IPOPT's QP step makes the linearized rows feasible."""
+    case = load_case(PROBLEMS / "benchmarks/p2_flexible_2r.yaml",
+                     ["transcription.intervals=10", "solver.backend=fatrop"])
+    built = Problem(case)
+    nlp, problem = built.nlp, built.problem
+    stages = nlp.stages
+    w0 = np.clip(initial_guess(nlp, problem, problem.settings.warm_start, {})["w"],
+                 *nlp.variable_bounds(problem))
+    fg = ca.Function("fg", [nlp.w, nlp.parameters.mx], [nlp._nlp["f"], nlp.g])
+    par = nlp.parameter_values(problem)
+    f0, g0 = (np.array(v).ravel() for v in fg(w0, par))
+    d = hpipm.reference(qp)
+    step = np.empty_like(d)
+    step[stages.columns] = d  # back to the NLP's order
+    lbg, ubg = nlp.constraint_bounds(problem)
+    A = np.array(ca.densify(qp.A))
+    for t in (1e-4, 1e-5):  # the difference quotients' error: 0.08 t (g) and 0.18 t (f)
+        f1, g1 = (np.array(v).ravel() for v in fg(w0 + t * step, par))
+        assert np.abs((g1 - g0)[stages.rows] / t - A @ d).max() <= t * np.abs(A @ d).max()
+        assert abs((f1 - f0)[0] / t - qp.g @ d) <= t * abs(qp.g @ d)
+    linear = g0 + (A @ d)[np.argsort(stages.rows)]  # g0 itself violates them by 2.2
+    assert np.all(linear >= lbg - 1e-9) and np.all(linear <= ubg + 1e-9)  # 2e-15 measured

@@ -103,33 +103,59 @@ def test_validate_reports_every_bad_file(tmp_path, capsys):
 
 
 def test_an_output_folder_that_cannot_be_is_bad_input_before_the_work(tmp_path, capsys):
-    """--out naming a file (or a place under one) is exit 2 naming --out, and nothing is
-    solved first (the phase log shows no solve)."""
+    """--out naming a file, a place under one or a dangling link is exit 2 naming --out, and
+    nothing is built or solved first (the phase log holds no activity but the command's)."""
     a_file = tmp_path / "a_file"
     a_file.write_text("")
+    dangling = tmp_path / "dangling"
+    dangling.symlink_to(tmp_path / "nothing")
     flexible = str(PROBLEMS / "flexible_base/flexible_2r.yaml")
-    for out, words in ((a_file, "is a file, not a folder"), (a_file / "sub", "is a file")):
-        result = run("solve", flexible, "--quiet", "--no-plots", "--out", str(out))
+    for out, words in ((a_file, "is a file, not a folder"), (a_file / "sub", "is a file"),
+                       (dangling, "is a link to nothing")):
+        log = tmp_path / "phases.txt"
+        log.unlink(missing_ok=True)
+        result = subprocess.run([sys.executable, "-m", "planner", "solve", flexible, "--quiet",
+                                 "--no-plots", "--out", str(out)], capture_output=True,
+                                text=True, cwd=ROOT, timeout=120,
+                                env={**os.environ, "PLANNER_PHASE_LOG": str(log)})
         assert result.returncode == 2, result.stderr
         assert "--out" in result.stderr and words in result.stderr
-        assert result.stderr.strip().count("\n") == 0 and "IPOPT" not in result.stdout
+        assert result.stderr.strip().count("\n") == 0
+        assert log.read_text().split() == ["running", "solve"], log.read_text()
     assert main(["map", PLANAR, "--joints", "joint1", "joint2", "--grid", "2",
                  "--out", str(a_file)]) == 2
     assert "--out" in capsys.readouterr().err
+    assert not list(tmp_path.glob("**/tmp*")), "a probe folder was left behind"
+
+
+def test_a_name_that_is_a_path_is_refused_for_the_default_folder(tmp_path, capsys):
+    """``name`` makes the default folder results/<name>/: a path there (out of results/) is
+    exit 2 naming the field; with --out the name is only a label."""
+    flexible = str(PROBLEMS / "flexible_base/flexible_2r.yaml")
+    for name in ("../../elsewhere", "a/b", ".."):
+        assert main(["solve", flexible, "--quiet", "--no-plots", "--set", f"name={name}"]) == 2
+        err = capsys.readouterr().err
+        assert "name:" in err and "cannot name the output folder" in err
+    assert main(["solve", flexible, "--quiet", "--no-plots", "--set", "name=a/b",
+                 "--out", str(tmp_path / "out")]) == 0
+    assert (tmp_path / "out" / "solution.json").is_file()
 
 
 def test_a_reader_that_goes_away_ends_the_command_quietly():
     """stdout a pipe whose reader has closed it (``planner robots | head -1``): exit 141 as
-    SIGPIPE would, no traceback."""
-    read, write = os.pipe()
-    os.close(read)
-    try:
-        result = subprocess.run([sys.executable, "-m", "planner", "analyze", PLANAR, "--json"],
-                                stdout=write, stderr=subprocess.PIPE, text=True, cwd=ROOT,
-                                timeout=120)
-    finally:
-        os.close(write)
-    assert result.returncode == 141 and result.stderr == ""
+    SIGPIPE would, no traceback; with Python's own buffering (the output smaller than its
+    buffer, flushed at the end), not only unbuffered."""
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONUNBUFFERED"}
+    for args in (["analyze", PLANAR, "--json"], ["robots"]):
+        read, write = os.pipe()
+        os.close(read)
+        try:
+            result = subprocess.run([sys.executable, "-m", "planner", *args], stdout=write,
+                                    stderr=subprocess.PIPE, text=True, cwd=ROOT, timeout=120,
+                                    env=env)
+        finally:
+            os.close(write)
+        assert result.returncode == 141 and result.stderr == "", (args, result.stderr)
 
 
 def test_no_negative_zero_in_the_text_report():

@@ -356,7 +356,7 @@ def test_product_index_is_a_determinant_and_infinite_at_a_rank_drop(rng):
     V, _ = np.linalg.qr(rng.normal(size=(3, 3)))
     deficient = U @ np.diag([2.0, 0.8, 2e-12]) @ V.T
     s = np.linalg.svd(deficient, compute_uv=False)
-    assert 0 < s[-1] < fm.RANK_RTOL * s[0]  # not an exact zero: what used to give ~1e16
+    assert 0 < s[-1] < fm.RANK_RTOL * s[0]  # not an exact zero: 1 / it would give ~3e11
     assert fm.product_index(deficient) == float("inf")
     assert fm.null_space(deficient).dimension == 1
     batch = fm.product_index_batch(np.stack([deficient, rng.normal(size=(3, 3))]))
