@@ -121,7 +121,7 @@ class BaseBody(Strict):
 
     mass: float
     com: list[float] = Field(default_factory=lambda: [0.0, 0.0, 0.0], min_length=3, max_length=3)
-    inertia: Any = 0.0
+    inertia: Any = Field(0.0, validate_default=True)  # a point mass unless given
     mount: Mount = Field(default_factory=Mount)
 
     @field_validator("inertia")

@@ -6,8 +6,10 @@ knot values say which interpolant they define.
 
 - With midpoint accelerations (Hermite-Simpson plans): the acceleration is quadratic through
   (acc_k, acc_c, acc_{k+1}) on each interval, velocity and position its exact integrals (cubic,
-  quartic) from the knot values; they meet every knot value and, for a solution of the
-  Hermite-Simpson defects, the midpoint velocity.
+  quartic) from the knot values; for a solution of the Hermite-Simpson defects they meet every
+  knot value and the midpoint velocity. A free base's coordinates have momentum rows in place of
+  their velocity defects, so their integral may end ~1e-6 off the next knot: the interpolant
+  reads every knot's own values there (T included), a jump that small.
 - Without (trapezoidal plans): velocity linear between knots, position its integral
   (quadratic), acceleration constant per interval.
 """
@@ -44,19 +46,27 @@ class Trajectory:
                           None if self.mid_acc is None else self.mid_acc[:, which])
 
     def interpolate(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(pos, vel, acc) of the interpolant at times t (rows = times)."""
+        """(pos, vel, acc) of the interpolant at times t (rows = times); at every knot, that
+        knot's values (a knot starts its interval, and T is the last knot's)."""
         k, s, h = self._locate(t)
         if self.mid_acc is None:
             v0, v1 = self.vel[k], self.vel[k + 1]
             acc = (v1 - v0) / h
-            return self.pos[k] + v0 * s + 0.5 * acc * s**2, v0 + acc * s, acc
-        a0, ac, a1 = self.acc[k], self.mid_acc[k], self.acc[k + 1]
-        # quadratic a(s) = a0 + b s + c s^2 through (0, a0), (h/2, ac), (h, a1)
-        b = (-3 * a0 + 4 * ac - a1) / h
-        c = 2 * (a0 - 2 * ac + a1) / h**2
-        acc = a0 + b * s + c * s**2
-        vel = self.vel[k] + a0 * s + b * s**2 / 2 + c * s**3 / 3
-        pos = self.pos[k] + self.vel[k] * s + a0 * s**2 / 2 + b * s**3 / 6 + c * s**4 / 12
+            pos, vel = self.pos[k] + v0 * s + 0.5 * acc * s**2, v0 + acc * s
+        else:
+            a0, ac, a1 = self.acc[k], self.mid_acc[k], self.acc[k + 1]
+            # quadratic a(s) = a0 + b s + c s^2 through (0, a0), (h/2, ac), (h, a1)
+            b = (-3 * a0 + 4 * ac - a1) / h
+            c = 2 * (a0 - 2 * ac + a1) / h**2
+            acc = a0 + b * s + c * s**2
+            vel = self.vel[k] + a0 * s + b * s**2 / 2 + c * s**3 / 3
+            pos = self.pos[k] + self.vel[k] * s + a0 * s**2 / 2 + b * s**3 / 6 + c * s**4 / 12
+        # a free base's coordinates keep momentum rows in place of velocity defects, so their
+        # integral from knot N-1 ends within ~1e-6 of knot N, not on it: T reads knot N
+        end = np.asarray(t, dtype=float).reshape(-1) >= self.t[-1]
+        if np.any(end):
+            pos, vel, acc = (np.array(x, dtype=float) for x in (pos, vel, acc))
+            pos[end], vel[end], acc[end] = self.pos[-1], self.vel[-1], self.acc[-1]
         return pos, vel, acc
 
     def position_polynomial(self, k: int) -> np.ndarray:

@@ -11,6 +11,7 @@ the formulation, the NLP's per-point functions are cached by their own layers, `
 
 from __future__ import annotations
 
+import hashlib
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Self
@@ -83,6 +84,29 @@ class PartitionedSystem:
     # system, so they go when it goes (a weak-keyed cache whose values hold their key never
     # let go: 2000 fuzzed cases grew a process to 284 MB)
     caches: dict = field(default_factory=dict, repr=False, compare=False)
+
+    def content_key(self) -> str:
+        """A digest of what the dynamics and the task read from the system (joints, their
+        placements and bodies, gravity, the partition, K and D, the operational frame, the
+        base): equal for two systems built from the same model section, whatever their
+        identity (``PlanningProblem.structure``: a plan of the same task on another build)."""
+        key = self.caches.get("content_key")
+        if key is None:
+            model, digest = self.model, hashlib.sha256()
+            for j in range(model.njoints):
+                inertia = model.inertias[j]
+                digest.update(f"{model.names[j]}:{model.joints[j].shortname()};".encode())
+                for array in (model.jointPlacements[j].homogeneous, [inertia.mass],
+                              inertia.lever, inertia.inertia):
+                    digest.update(np.ascontiguousarray(array, dtype=float).tobytes())
+            frame = model.frames[self.frame_id]
+            digest.update(f"{self.passive}{self.active}{self.components}{self.base_type}"
+                          f"{self.base_dofs}{self.secondary}{frame.parentJoint}".encode())
+            for array in (model.gravity.linear, self.stiffness, self.damping,
+                          frame.placement.homogeneous):
+                digest.update(np.ascontiguousarray(array, dtype=float).tobytes())
+            key = self.caches["content_key"] = digest.hexdigest()
+        return key
 
     @property
     def m(self) -> int:

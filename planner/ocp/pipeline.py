@@ -13,6 +13,7 @@ caller (the CLI, ``compare``, the benchmarks) goes through ``solve_once``.
 
 from __future__ import annotations
 
+import warnings
 from dataclasses import fields, replace
 from pathlib import Path
 from typing import Any
@@ -22,7 +23,7 @@ from pydantic import ValidationError
 
 from planner import codegen
 from planner.case import Case, format_validation_error, load_case
-from planner.errors import InputError
+from planner.errors import InputError, PlannerWarning, StructureError
 from planner.interrupts import activity
 from planner.model.system import PartitionedSystem
 from planner.model.urdf import build_system
@@ -43,8 +44,13 @@ def solve_once(nlp: CollocationNLP, problem: PlanningProblem, warm_start, *, qui
     (``multipliers``: IPOPT starts from a warm-start plan's multipliers too)."""
     with activity("computing the warm start"):
         guess = initial_guess(nlp, problem, warm_start, cache)
-    duals = warm_start.multipliers if multipliers and isinstance(warm_start, Plan) \
-        and same_task(warm_start.problem, problem) else None
+    carried = multipliers and isinstance(warm_start, Plan) and \
+        same_task(warm_start.problem, problem)
+    if multipliers and not carried:
+        warnings.warn(PlannerWarning(
+            "multipliers=True: the warm start is not a plan of this task (on another grid at "
+            "most), so IPOPT starts from its motion only"), stacklevel=3)
+    duals = warm_start.multipliers if carried else None
     raw = nlp.solve(guess.pop("w"), problem, quiet=quiet, multipliers=duals)
     plan = make_plan(nlp, raw, guess, problem)
     plan.case = case
@@ -146,8 +152,16 @@ class Problem:
         changes = {"task.start": start, "task.goal": goal, "task.duration": duration,
                    "warm_start.kind": warm_start}
         changes = {key: _plain(value) for key, value in changes.items() if value is not None}
+        if duration is not None and isinstance(changes["task.duration"], dict) != \
+                self.problem.free_time:  # before the schema (a free-time term needs free T)
+            built = "free" if self.problem.free_time else "fixed"
+            raise StructureError(f"changes the structure of the NLP built for "
+                                 f"{self.problem.name} (a {built} duration at build); build "
+                                 "the problem again", file=self.case.label,
+                                 field="task.duration")
         if warm_start is not None and warm_start not in KINDS:
-            raise InputError(f"'{warm_start}' is not one of {', '.join(KINDS)} or a Plan",
+            raise InputError(f"'{warm_start}' is not one of {', '.join(KINDS)}, a Plan or "
+                             "a Trajectory",
                              file=self.case.label, field="warm_start")
         for term, weight in (objective or {}).items():
             if term not in type(self.case.objective).model_fields:

@@ -159,7 +159,7 @@ class PlanningProblem:
         """What an NLP built for this problem depends on, by the case key that sets it."""
         goal = self.task_goal
         return {
-            "model": id(self.system),
+            "model": self.system.content_key(),
             "transcription.method": self.settings.method,
             "transcription.intervals": self.settings.intervals,
             "transcription.mesh": self.settings.mesh,

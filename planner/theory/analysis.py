@@ -136,11 +136,12 @@ def _fmt_matrix(name: str, A: np.ndarray, rows: list[str] | None = None,
         return f"{name}: (empty)"
     lines = [f"{name} ({A.shape[0]} x {A.shape[1]}):"]
     width = max([len(r) for r in rows] if rows else [0])
+    column = max([11] + [len(c) for c in cols or []])  # whole names (panda_joint1)
     if cols:
-        lines.append(" " * (width + 2) + " ".join(f"{c[-11:]:>11}" for c in cols))
+        lines.append(" " * (width + 2) + " ".join(f"{c:>{column}}" for c in cols))
     for i, row in enumerate(A):
         label = f"{rows[i]:<{width}}  " if rows else "  "
-        lines.append(label + " ".join(f"{x + 0.0:>11.5g}" for x in row))  # + 0.0: no "-0"
+        lines.append(label + " ".join(f"{x + 0.0:>{column}.5g}" for x in row))  # no "-0"
     return "\n".join(lines)
 
 

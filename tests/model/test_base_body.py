@@ -153,3 +153,17 @@ def test_a_bad_body_is_one_line_exit_2(tmp_path, capsys, body, field, words):
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and err.startswith(f"planner: error: {path}: {field}: "), err
     assert words in err
+
+
+def test_a_body_without_inertia_is_a_point_mass():
+    """``inertia`` defaults to 0 (the README): a body of mass only builds the same model as
+    one with ``inertia: 0`` written out (it was refused: the default skipped its validator)."""
+    def base_inertia(body: dict):
+        system = system_from_model({"robot": "ur5", "base": {"type": "free", "body": body},
+                                    "gravity": GRAVITY})
+        return system.model.inertias[system.base_joint_id]
+
+    point, written = base_inertia({"mass": 10.0}), base_inertia({"mass": 10.0, "inertia": 0.0})
+    assert point.mass == written.mass
+    np.testing.assert_array_equal(point.lever, written.lever)
+    np.testing.assert_array_equal(point.inertia, written.inertia)

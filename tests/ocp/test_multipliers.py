@@ -9,6 +9,7 @@ import pytest
 from support import PROBLEMS
 
 from planner.case import load_case
+from planner.errors import PlannerWarning
 from planner.model.urdf import build_system
 from planner.ocp import multipliers as mm
 from planner.ocp import pipeline
@@ -157,6 +158,7 @@ def test_only_a_plan_of_the_same_task_lends_them(refinement, monkeypatch):
         return original(self, guess, problem, quiet=quiet, multipliers=multipliers)
 
     monkeypatch.setattr(CollocationNLP, "solve", recorded)
-    refined.solve(warm_start=plan, multipliers=True, **moved)
+    with pytest.warns(PlannerWarning, match="not a plan of this task"):  # said, not silent
+        refined.solve(warm_start=plan, multipliers=True, **moved)
     refined.solve(warm_start=plan, multipliers=True)
     assert seen[0] is None and seen[1] is plan.multipliers

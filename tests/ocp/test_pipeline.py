@@ -410,3 +410,32 @@ def test_a_plans_trajectory_warm_starts_as_the_plan_does():
     assert from_trajectory.warm_start["kind"] == "plan"
     assert from_trajectory.objective == from_plan.objective
     assert from_trajectory.iterations == from_plan.iterations
+
+
+def test_a_plan_of_another_build_carries_its_multipliers():
+    """``multipliers=True`` with a plan of the same task from another build (another grid):
+    the two systems are equal in content though not the same object, so the multipliers
+    carry (fewer iterations than from the motion alone); another model is another key, and
+    another task is a warning, not a silent fresh start."""
+    import warnings
+
+    from planner.errors import PlannerWarning
+    from planner.ocp.pipeline import same_task
+
+    case = PROBLEMS / "free_floating/planar_3r.yaml"
+    first = planner.build(case)
+    finer = planner.build(load_case(case, ["transcription.intervals=80"]))
+    assert first.system is not finer.system
+    assert first.system.content_key() == finer.system.content_key()
+    assert same_task(first.problem, finer.problem)
+    heavier = planner.build(load_case(case, ["model.payload.mass=2.0"]))
+    assert heavier.system.content_key() != first.system.content_key()
+    plan = first.solve()
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        carried = finer.solve(warm_start=plan, multipliers=True)
+    motion = finer.solve(warm_start=plan)
+    assert carried.iterations < motion.iterations  # measured 11 against 14
+    assert carried.objective["total"] == pytest.approx(motion.objective["total"], rel=1e-6)
+    with pytest.warns(PlannerWarning, match="not a plan of this task"):
+        finer.solve(warm_start=plan, multipliers=True, duration=6.0)

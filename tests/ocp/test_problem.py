@@ -121,3 +121,13 @@ def test_bad_values_are_input_errors_naming_the_field():
     assert error.value.field == "task.goal"
     with pytest.raises(planner.InputError):
         problem.solve(warm_start="zero")
+
+
+def test_a_fixed_duration_for_a_free_one_is_a_structure_change():
+    """The other way round (a free-time case built, a fixed T asked): a StructureError naming
+    task.duration, not the schema's complaint about the free-time term."""
+    problem = planner.build(PROBLEMS / "flexible_base/flexible_2r_free_time.yaml")
+    with pytest.raises(planner.StructureError, match="build the problem again") as error:
+        problem.solve(duration=2.0)
+    assert error.value.field == "task.duration"
+    assert problem.solve(duration={"min": 1.5, "max": 3.0}).status in ("optimal", "acceptable")

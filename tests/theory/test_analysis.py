@@ -88,3 +88,15 @@ def test_text_report_names_the_quantities():
     for words in ("generalized inertia tensor", "generalized Jacobian", "reaction null space",
                   "compensability", "dynamic-coupling index", "coupling map"):
         assert words in text
+
+
+def test_the_text_tables_keep_whole_names_and_no_negative_zero():
+    """Column names longer than the numbers' width are not cut (``panda_joint1``, not
+    ``anda_joint1``), and -0.0 prints as 0."""
+    from planner.theory.analysis import _fmt_matrix, _fmt_vector
+
+    text = _fmt_matrix("A", np.array([[-0.0, 1.5]]), ["base_x"], ["panda_joint1", "j2"])
+    header, row = text.splitlines()[1:]
+    assert header.split() == ["panda_joint1", "j2"] and row.split() == ["base_x", "0", "1.5"]
+    assert len(header) == len(row)  # the columns line up
+    assert _fmt_vector("v", np.array([-0.0])) == "v: [0]"
