@@ -165,6 +165,25 @@ def test_animations(tmp_path, reactionless_comparison):
         assert image.n_frames == 5 and image.size[0] > 2.5 * image.size[1]
 
 
+def test_a_gif_plays_in_real_time(tmp_path, reactionless_comparison):
+    """At 15 fps (66.7 ms: no whole number of the centiseconds a GIF stores) the frames last
+    70 ms and the motion's T is played in T to within half a frame (they lasted 60 ms: 10%
+    fast)."""
+    from PIL import Image
+
+    from planner.io.animate import animate_plan
+
+    plan = reactionless_comparison.plan
+    gif = animate_plan(plan, tmp_path / "plan.gif", fps=15)
+    with Image.open(gif) as image:
+        durations = []
+        for k in range(image.n_frames):
+            image.seek(k)
+            durations.append(image.info["duration"])
+    assert set(durations) == {70}
+    assert abs((len(durations) - 1) * 0.070 - plan.duration) <= 0.035
+
+
 def test_animate_command_and_spatial_model(tmp_path):
     plan_dir = tmp_path / "plan"
     assert main(["solve", str(PROBLEMS / "flexible_base/flexible_2r.yaml"), "--quiet",

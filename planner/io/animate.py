@@ -10,7 +10,7 @@ import numpy as np
 import pinocchio as pin
 
 from planner.interrupts import atomic_path
-from planner.io.scene import plan_configurations, principal_box, sample_times
+from planner.io.scene import plan_configurations, principal_box
 
 
 class Skeleton:
@@ -141,9 +141,19 @@ def _render(panels, times, out: Path, fps: float) -> Path:
     return out
 
 
+def gif_frames(duration: float, fps: float) -> tuple[np.ndarray, float]:
+    """Frame times over [0, duration] and the GIF's frame rate: a GIF holds each frame's time
+    in whole centiseconds (15 fps's 66.7 ms was stored as 60: the motion played 10% fast), so
+    the rate is the nearest whole-centisecond one and the frames are spread over the motion
+    at about that rate (real time to within half a frame)."""
+    centiseconds = max(1, round(100.0 / fps))
+    rate = 100.0 / centiseconds
+    return np.linspace(0.0, duration, max(2, round(duration * rate) + 1)), rate
+
+
 def animate_plan(plan, out: str | Path, fps: float = 15.0) -> Path:
     """The planned motion (active and passive coordinates through the scheme's interpolant)."""
-    times = sample_times(plan.duration, fps)
+    times, fps = gif_frames(plan.duration, fps)
     skeleton = Skeleton(plan.system)
     samples = [skeleton.at_configuration(x) for x in plan_configurations(plan, times)]
     return _render([(f"{plan.system.name} ({plan.status})", skeleton, samples)], times,
@@ -152,7 +162,7 @@ def animate_plan(plan, out: str | Path, fps: float = 15.0) -> Path:
 
 def animate_comparison(comparison, out: str | Path, fps: float = 15.0) -> Path:
     """The replayed motions of ``planner compare`` side by side (each with its ``label``)."""
-    times = sample_times(comparison.plan.duration, fps)
+    times, fps = gif_frames(comparison.plan.duration, fps)
     panels = []
     for motion in comparison.motions.values():
         fine = motion.replay.fine

@@ -34,6 +34,9 @@ def cluster(mesh: Mesh, cells: int = CELLS_ACROSS) -> Mesh:
     return Mesh(vertices / counts[:, None], np.unique(triangles[keep], axis=0))
 
 
+BASE_ALPHA = 0.3  # the base body's box in the strip
+
+
 def view_angles(scene: Scene) -> tuple[float, float]:
     """(elevation, azimuth) in degrees: the page's opening view."""
     return (63.0, -90.0) if scene.is_planar() else (20.0, 34.0)
@@ -45,7 +48,7 @@ def _panel(ax, scene: Scene, meshes: list[Mesh], k: int, angles) -> None:
     elevation, azimuth = np.radians(angles)
     toward_eye = np.array([np.cos(elevation) * np.cos(azimuth),
                            np.cos(elevation) * np.sin(azimuth), np.sin(elevation)])
-    faces, colors = [], []
+    faces, colors, base_faces = [], [], []
     for item in scene.items:
         mesh = meshes[item.mesh]
         pose = scene.poses[k, item.frame] @ item.local
@@ -53,8 +56,15 @@ def _panel(ax, scene: Scene, meshes: list[Mesh], k: int, angles) -> None:
         normals = np.cross(corners[:, 1] - corners[:, 0], corners[:, 2] - corners[:, 0])
         normals /= np.maximum(np.linalg.norm(normals, axis=1, keepdims=True), 1e-300)
         light = 0.35 + 0.65 * np.abs(normals @ toward_eye)
-        faces.append(corners)
-        colors.append(np.clip(np.outer(light, item.color[:3]), 0.0, 1.0))
+        shaded = np.clip(np.outer(light, item.color[:3]), 0.0, 1.0)
+        if item.kind == "base":  # translucent: matplotlib sorts whole faces by depth, and the
+            base_faces.append((corners, shaded))  # big box's faces hid the arm on it
+        else:
+            faces.append(corners)
+            colors.append(shaded)
+    for corners, shaded in base_faces:
+        ax.add_collection3d(Poly3DCollection(corners, linewidths=0, facecolors=shaded,
+                                             alpha=BASE_ALPHA))
     if faces:
         ax.add_collection3d(Poly3DCollection(np.concatenate(faces), linewidths=0,
                                              facecolors=np.concatenate(colors)))
