@@ -677,13 +677,16 @@ class _Loader(yaml.SafeLoader):
     """YAML 1.1 reads ``1e-3`` (no dot) as a string; a case file means a number. A key given
     twice in one mapping is an error (PyYAML keeps the last one silently)."""
 
+    def __init__(self, stream) -> None:
+        super().__init__(stream)
+        self._checked: set[int] = set()  # the mappings whose own keys were checked
+
     def flatten_mapping(self, node: yaml.MappingNode) -> None:
         """Refuse a key given twice among a mapping's own keys, checked once per mapping
         before PyYAML inlines its merges (``<<``: merged keys that the mapping overrides, and
         those of a merged mapping that has merges of its own, are not duplicates)."""
-        checked = self.__dict__.setdefault("_checked", set())
-        if id(node) not in checked:
-            checked.add(id(node))
+        if id(node) not in self._checked:
+            self._checked.add(id(node))
             seen: dict[Any, yaml.Node] = {}
             for key_node, _ in node.value:
                 if key_node.tag == "tag:yaml.org,2002:merge":

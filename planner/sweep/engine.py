@@ -26,6 +26,7 @@ from typing import Any
 
 from planner.errors import InputError
 from planner.interrupts import activity, on_interrupt, write_text
+from planner.ocp.plan import VERIFIED
 from planner.sweep.spec import Sweep
 from planner.sweep.table import (
     CLUSTER_FAILURE,
@@ -215,7 +216,7 @@ class Progress:
         self.done += 1
         self.new += 1
         self.failed += row.get("status") in ("error", "failed")
-        self.unverified += row.get("status") not in ("optimal", "acceptable")
+        self.unverified += row.get("status") not in VERIFIED
         now = time.perf_counter()
         if self.enabled and now - self.shown >= (self.TERMINAL_S if self.terminal
                                                  else self.EVERY_S):
